@@ -1,0 +1,31 @@
+cmake_minimum_required(VERSION 3.16)
+project(oval_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Detection.msg"
+  "msg/Detections.msg"
+  "msg/MemoryEntry.msg"
+  "msg/MemoryEntryArray.msg"
+  "msg/Frontier.msg"
+  "msg/FrontierArray.msg"
+  "msg/NavigationStatus.msg"
+  "srv/RequestGoal.srv"
+  "srv/QueryMemory.srv"
+  "srv/RemoveMemoryEntry.srv"
+  "srv/MemoryStore.srv"
+  "srv/MapFile.srv"
+  "srv/SimStep.srv"
+  "srv/SimReset.srv"
+  "srv/EvaluateStop.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

@@ -1,0 +1,3 @@
+# The whole memory, published on change.
+std_msgs/Header header
+MemoryEntry[] entries

@@ -1,0 +1,24 @@
+# Navigation state, published reliable + transient-local so a late subscriber sees the last one.
+uint8 STATE_IDLE=0
+uint8 STATE_LOOKING_AROUND=1
+uint8 STATE_GOING_TO_CANDIDATE=2
+uint8 STATE_VERIFYING=3
+uint8 STATE_EXPLORING=4
+uint8 STATE_RANDOM_WALK=5
+uint8 STATE_DONE=6
+
+std_msgs/Header header
+uint8 state
+string state_name
+string goal_id
+string goal
+uint32 steps
+# Metres travelled since the goal was accepted.
+float32 path_length
+uint32 candidates_tried
+uint32 frontiers_tried
+# True when the goal was reached through an entry already in memory when it was requested.
+bool memory_used
+# "", "stopped", "cancelled", "step_budget_exhausted", "no_candidates"; set with STATE_DONE.
+string outcome
+string message

@@ -1,0 +1,40 @@
+"""Every QoS profile of the graph, defined once (REP 2003)."""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+# Subscribers of sensor streams (images, camera_info, camera pose, detections): best effort,
+# so they connect to reliable and best-effort publishers alike and never stall on loss.
+SENSOR_SUB = qos_profile_sensor_data
+
+# Publishers of sensor streams: reliable (the "system default" REP 2003 asks drivers for),
+# compatible with both reliable and best-effort subscribers.
+SENSOR_PUB = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE
+)
+
+# Maps and "latest state" topics (map, explored area, frontiers, memory, status): reliable and
+# transient-local so a late subscriber gets the last message at once.
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+# Commands and events that must not be lost (discrete actions).
+COMMANDS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+
+# /clock, as rosgraph publishes it.
+CLOCK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
+)

@@ -1,0 +1,204 @@
+"""Message <-> numpy conversion, in one place. Raises ConversionError on malformed input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion
+from numpy.typing import NDArray
+from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
+from std_msgs.msg import Header
+
+from oval_interfaces.msg import Detection as DetectionMsg
+from oval_interfaces.msg import Detections as DetectionsMsg
+from oval_ros.detections import Detection
+from oval_ros.geometry import CameraIntrinsics, FloatArray
+
+# encoding -> (numpy dtype, channels)
+_ENCODINGS: dict[str, tuple[type, int]] = {
+    "rgb8": (np.uint8, 3),
+    "bgr8": (np.uint8, 3),
+    "mono8": (np.uint8, 1),
+    "32FC1": (np.float32, 1),
+    "16UC1": (np.uint16, 1),
+    "32SC1": (np.int32, 1),
+}
+
+
+class ConversionError(ValueError):
+    """A message that cannot be turned into valid data; the text says why."""
+
+
+def stamp_to_seconds(stamp: Time) -> float:
+    """builtin_interfaces/Time -> float seconds."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def seconds_to_stamp(t: float) -> Time:
+    """Float seconds -> builtin_interfaces/Time."""
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+def image_to_numpy(msg: Image, expected: tuple[str, ...] | None = None) -> NDArray[np.generic]:
+    """sensor_msgs/Image -> HxW or HxWxC array (a copy). 16UC1 depth stays in millimetres."""
+    if expected is not None and msg.encoding not in expected:
+        raise ConversionError(f"encoding {msg.encoding!r} not in {expected}")
+    if msg.encoding not in _ENCODINGS:
+        raise ConversionError(f"unsupported encoding {msg.encoding!r}")
+    dtype, channels = _ENCODINGS[msg.encoding]
+    item = np.dtype(dtype).itemsize
+    if msg.width == 0 or msg.height == 0:
+        raise ConversionError("empty image")
+    row_bytes = msg.width * channels * item
+    if msg.step < row_bytes:
+        raise ConversionError(f"step {msg.step} < width*channels*size {row_bytes}")
+    if len(msg.data) != msg.step * msg.height:
+        raise ConversionError(f"data has {len(msg.data)} bytes, expected {msg.step * msg.height}")
+    raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.step)
+    order = ">" if msg.is_bigendian else "<"
+    arr = raw[:, :row_bytes].copy().view(np.dtype(dtype).newbyteorder(order))
+    arr = arr.astype(np.dtype(dtype).newbyteorder("="), copy=False)
+    return arr.reshape(msg.height, msg.width, channels) if channels > 1 else arr.reshape(
+        msg.height, msg.width
+    )
+
+
+def numpy_to_image(array: NDArray[np.generic], encoding: str, header: Header) -> Image:
+    """HxW or HxWxC array -> sensor_msgs/Image with a tight step."""
+    dtype, channels = _ENCODINGS[encoding]
+    arr = np.ascontiguousarray(array, dtype=dtype)
+    if arr.ndim != (3 if channels > 1 else 2):
+        raise ConversionError(f"array of shape {arr.shape} does not fit {encoding}")
+    msg = Image()
+    msg.header = header
+    msg.height, msg.width = int(arr.shape[0]), int(arr.shape[1])
+    msg.encoding = encoding
+    msg.is_bigendian = 0
+    msg.step = msg.width * channels * arr.itemsize
+    msg.data = arr.tobytes()
+    return msg
+
+
+def depth_to_metres(msg: Image) -> NDArray[np.float32]:
+    """Depth image (32FC1 metres, or 16UC1 millimetres with 0 = no return) -> float32 metres.
+
+    Invalid pixels become NaN (REP 118); +/-inf are kept (too far / too near).
+    """
+    arr = image_to_numpy(msg, ("32FC1", "16UC1"))
+    if msg.encoding == "16UC1":
+        metres = arr.astype(np.float32) / 1000.0
+        metres[arr == 0] = np.nan
+        return metres
+    return arr.astype(np.float32, copy=False)
+
+
+def camera_info_to_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
+    """sensor_msgs/CameraInfo -> CameraIntrinsics (K only; distortion must be zero)."""
+    k = [float(v) for v in msg.k]
+    if msg.width == 0 or msg.height == 0 or len(k) != 9:
+        raise ConversionError("camera_info without size or K")
+    if not all(math.isfinite(v) for v in k) or k[0] <= 0.0 or k[4] <= 0.0:
+        raise ConversionError("camera_info K is not a valid pinhole matrix")
+    if any(abs(float(d)) > 1e-9 for d in msg.d):
+        raise ConversionError("distorted images are not supported; rectify first")
+    return CameraIntrinsics(int(msg.width), int(msg.height), k[0], k[4], k[2], k[5])
+
+
+def intrinsics_to_camera_info(intr: CameraIntrinsics, header: Header) -> CameraInfo:
+    """CameraIntrinsics -> sensor_msgs/CameraInfo (plumb_bob with zero distortion)."""
+    msg = CameraInfo()
+    msg.header = header
+    msg.width, msg.height = intr.width, intr.height
+    msg.distortion_model = "plumb_bob"
+    msg.d = [0.0] * 5
+    msg.k = [intr.fx, 0.0, intr.cx, 0.0, intr.fy, intr.cy, 0.0, 0.0, 1.0]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [intr.fx, 0.0, intr.cx, 0.0, 0.0, intr.fy, intr.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def quaternion_to_matrix(q: Quaternion) -> FloatArray:
+    """Unit quaternion -> 3x3 rotation; rejects non-finite or far-from-unit quaternions."""
+    w, x, y, z = float(q.w), float(q.x), float(q.y), float(q.z)
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(norm) or abs(norm - 1.0) > 1e-3:
+        raise ConversionError(f"quaternion norm {norm} is not 1")
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quaternion(r: FloatArray) -> Quaternion:
+    """3x3 rotation -> unit quaternion (Shepperd's method, numerically stable)."""
+    m = r
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (
+            m[1, 0] - m[0, 1]
+        ) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (
+            m[0, 2] + m[2, 0]
+        ) / s
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (
+            m[1, 2] + m[2, 1]
+        ) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, (
+            0.25 * s
+        )
+    return Quaternion(w=float(w), x=float(x), y=float(y), z=float(z))
+
+
+def pose_to_matrix(pose: Pose) -> FloatArray:
+    """geometry_msgs/Pose -> 4x4 transform; rejects non-finite positions."""
+    p = pose.position
+    xyz = np.array([p.x, p.y, p.z], dtype=np.float64)
+    if not np.all(np.isfinite(xyz)):
+        raise ConversionError("pose position is not finite")
+    t = np.eye(4)
+    t[:3, :3] = quaternion_to_matrix(pose.orientation)
+    t[:3, 3] = xyz
+    return t
+
+
+def matrix_to_pose(t: FloatArray) -> Pose:
+    """4x4 transform -> geometry_msgs/Pose."""
+    pose = Pose()
+    pose.position = Point(x=float(t[0, 3]), y=float(t[1, 3]), z=float(t[2, 3]))
+    pose.orientation = matrix_to_quaternion(t[:3, :3])
+    return pose
+
+
+def detections_to_msg(detections: list[Detection], header: Header) -> DetectionsMsg:
+    """Core detections -> oval_interfaces/Detections."""
+    msg = DetectionsMsg(header=header)
+    for d in detections:
+        x0, y0, x1, y1 = d.box
+        roi = RegionOfInterest(x_offset=x0, y_offset=y0, width=x1 - x0, height=y1 - y0)
+        msg.detections.append(DetectionMsg(label=d.label, score=float(d.score), box=roi))
+    return msg
+
+
+def msg_to_detections(msg: DetectionsMsg) -> list[Detection]:
+    """oval_interfaces/Detections -> core detections (validation is the memory core's job)."""
+    out = []
+    for d in msg.detections:
+        b = d.box
+        box = (int(b.x_offset), int(b.y_offset), int(b.x_offset + b.width),
+               int(b.y_offset + b.height))
+        out.append(Detection(label=str(d.label), score=float(d.score), box=box))
+    return out

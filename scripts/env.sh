@@ -1,0 +1,12 @@
+# Source this file (bash) to use the pip-only ROS 2 Jazzy environment in .venv.
+# Every ROS process started from here discovers peers on this machine only and uses its own
+# domain; override ROS_DOMAIN_ID / ROS_AUTOMATIC_DISCOVERY_RANGE for a real multi-host setup.
+_oval_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export OVAL_VENV="${OVAL_VENV:-$_oval_root/.venv}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-37}"
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$_oval_root/.ros_log}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+export AMENT_PREFIX_PATH="$OVAL_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+export PATH="$OVAL_VENV/bin:$PATH"
+unset _oval_root

@@ -1,0 +1,129 @@
+"""Shared fixtures: a localhost-only ROS environment, node processes, an rclpy probe."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Never let DDS discovery leave the machine; keep tests off the user's default domain.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", "61")
+os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oval_ros_log_"))
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[], None]) -> bool:
+    """Call ``step`` until ``predicate`` holds or ``timeout`` seconds pass (monotonic clock)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        step()
+    return predicate()
+
+
+class Probe:
+    """An rclpy node on a private Context, spun by the test itself."""
+
+    def __init__(self, name: str) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_once(self) -> None:
+        """Process callbacks for up to 50 ms."""
+        self.executor.spin_once(timeout_sec=0.05)
+
+    def wait(self, predicate: Callable[[], bool], timeout: float = 20.0) -> bool:
+        """Spin until ``predicate`` holds or the timeout passes."""
+        return wait_until(predicate, timeout, self.spin_once)
+
+    def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
+        """Call a service and wait for the response (waits for the server first)."""
+        assert self.wait(client.service_is_ready, timeout), f"service {client.srv_name} absent"
+        future = client.call_async(request)
+        assert self.wait(future.done, timeout), f"no response from {client.srv_name}"
+        return future.result()
+
+    def close(self) -> None:
+        """Destroy the node and shut the private context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def probe() -> Iterator[Probe]:
+    """A fresh probe node per test."""
+    p = Probe(f"test_probe_{os.getpid()}")
+    yield p
+    p.close()
+
+
+class Processes:
+    """Started node processes; stopped with SIGINT (then SIGKILL) at teardown."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.procs: list[tuple[subprocess.Popen[bytes], Path]] = []
+
+    def start(self, cmd: list[str], name: str) -> subprocess.Popen[bytes]:
+        """Start ``cmd`` with stdout/stderr captured into ``<log_dir>/<name>.log``."""
+        log = self.log_dir / f"{name}.log"
+        proc = subprocess.Popen(
+            cmd, stdout=log.open("wb"), stderr=subprocess.STDOUT, env=os.environ.copy()
+        )
+        self.procs.append((proc, log))
+        return proc
+
+    def stop_all(self) -> dict[str, int | None]:
+        """Interrupt every process, wait, and return their exit codes by log name."""
+        codes: dict[str, int | None] = {}
+        for proc, _ in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc, log in self.procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            codes[log.stem] = proc.returncode
+        return codes
+
+    def log_text(self, name: str) -> str:
+        """Everything a process printed so far."""
+        return (self.log_dir / f"{name}.log").read_text(errors="replace")
+
+
+@pytest.fixture
+def processes(tmp_path: Path) -> Iterator[Processes]:
+    """Node processes started by a test, stopped after it."""
+    procs = Processes(tmp_path)
+    yield procs
+    procs.stop_all()
+
+
+def executable(name: str) -> str:
+    """Path of an installed executable, where `ros2 run oval_ros <name>` would find it."""
+    path = Path(sys.prefix) / "lib" / "oval_ros" / name
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run ./scripts/setup.sh")
+    return str(path)
