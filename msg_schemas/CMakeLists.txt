@@ -16,6 +16,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Frontier.msg"
   "msg/FrontierArray.msg"
   "msg/NavigationStatus.msg"
+  "msg/SegmentationClasses.msg"
   "srv/RequestGoal.srv"
   "srv/QueryMemory.srv"
   "srv/RemoveMemoryEntry.srv"

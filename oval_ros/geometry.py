@@ -125,4 +125,6 @@ def backproject_depth(
     d = depth[::stride, ::stride].astype(np.float64)
     rows, cols = np.nonzero(np.isfinite(d) & (d >= min_range) & (d <= max_range))
     z = d[rows, cols]
-    return backproject_pixels(cols * stride, rows * stride, z, intrinsics)
+    return backproject_pixels(
+        (cols * stride).astype(np.float64), (rows * stride).astype(np.float64), z, intrinsics
+    )

@@ -2,19 +2,25 @@
 
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion
+from nav_msgs.msg import MapMetaData, OccupancyGrid
 from numpy.typing import NDArray
+from oval_interfaces.msg import Detection as DetectionMsg
+from oval_interfaces.msg import Detections as DetectionsMsg
+from oval_interfaces.msg import Frontier as FrontierMsg
+from oval_interfaces.msg import FrontierArray
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
 
-from oval_interfaces.msg import Detection as DetectionMsg
-from oval_interfaces.msg import Detections as DetectionsMsg
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
+from oval_ros.mapping.frontiers import Frontier
+from oval_ros.mapping.obstacle_map import OccupancyExport
 
 # encoding -> (numpy dtype, channels)
 _ENCODINGS: dict[str, tuple[type, int]] = {
@@ -36,10 +42,15 @@ def stamp_to_seconds(stamp: Time) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
+def stamp_to_ns(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (exact; a key for synchronisation)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def seconds_to_stamp(t: float) -> Time:
     """Float seconds -> builtin_interfaces/Time."""
     sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+    return Time(sec=int(sec), nanosec=min(round((t - sec) * 1e9), 999_999_999))
 
 
 def image_to_numpy(msg: Image, expected: tuple[str, ...] | None = None) -> NDArray[np.generic]:
@@ -58,18 +69,17 @@ def image_to_numpy(msg: Image, expected: tuple[str, ...] | None = None) -> NDArr
     if len(msg.data) != msg.step * msg.height:
         raise ConversionError(f"data has {len(msg.data)} bytes, expected {msg.step * msg.height}")
     raw = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.step)
-    order = ">" if msg.is_bigendian else "<"
-    arr = raw[:, :row_bytes].copy().view(np.dtype(dtype).newbyteorder(order))
-    arr = arr.astype(np.dtype(dtype).newbyteorder("="), copy=False)
+    wire = np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<")
+    arr = raw[:, :row_bytes].copy().view(wire).astype(np.dtype(dtype), copy=False)
     return arr.reshape(msg.height, msg.width, channels) if channels > 1 else arr.reshape(
         msg.height, msg.width
     )
 
 
-def numpy_to_image(array: NDArray[np.generic], encoding: str, header: Header) -> Image:
+def numpy_to_image(image: NDArray[np.generic], encoding: str, header: Header) -> Image:
     """HxW or HxWxC array -> sensor_msgs/Image with a tight step."""
     dtype, channels = _ENCODINGS[encoding]
-    arr = np.ascontiguousarray(array, dtype=dtype)
+    arr: NDArray[np.generic] = np.ascontiguousarray(image, dtype=dtype)
     if arr.ndim != (3 if channels > 1 else 2):
         raise ConversionError(f"array of shape {arr.shape} does not fit {encoding}")
     msg = Image()
@@ -202,3 +212,53 @@ def msg_to_detections(msg: DetectionsMsg) -> list[Detection]:
                int(b.y_offset + b.height))
         out.append(Detection(label=str(d.label), score=float(d.score), box=box))
     return out
+
+
+def occupancy_to_msg(occ: OccupancyExport, header: Header, floor_z: float = 0.0) -> OccupancyGrid:
+    """Core occupancy export (row = y) -> nav_msgs/OccupancyGrid (row-major from origin)."""
+    data = np.asarray(occ.data, dtype=np.int8)
+    msg = OccupancyGrid(header=header)
+    msg.info = MapMetaData(resolution=float(occ.resolution), width=int(data.shape[1]),
+                           height=int(data.shape[0]))
+    msg.info.map_load_time = header.stamp
+    msg.info.origin.position = Point(x=float(occ.origin[0]), y=float(occ.origin[1]),
+                                     z=float(floor_z))
+    msg.info.origin.orientation.w = 1.0
+    msg.data = array.array("b", data.tobytes())
+    return msg
+
+
+def msg_to_occupancy(msg: OccupancyGrid) -> OccupancyExport:
+    """nav_msgs/OccupancyGrid -> core export; refuses rotated origins and size mismatches."""
+    info = msg.info
+    if not (math.isfinite(info.resolution) and info.resolution > 0.0):
+        raise ConversionError(f"map resolution {info.resolution} is not positive")
+    if len(msg.data) != info.width * info.height:
+        raise ConversionError(f"map data has {len(msg.data)} cells, expected "
+                              f"{info.width * info.height}")
+    q = info.origin.orientation
+    if abs(abs(q.w) - 1.0) > 1e-6:
+        raise ConversionError("rotated map origins are not supported")
+    data = np.asarray(msg.data, dtype=np.int8)
+    return OccupancyExport(data.reshape(info.height, info.width).copy(),
+                           (float(info.origin.position.x), float(info.origin.position.y)),
+                           float(info.resolution))
+
+
+def frontiers_to_msg(frontiers: list[Frontier], header: Header, z: float = 0.0) -> FrontierArray:
+    """Core frontiers -> oval_interfaces/FrontierArray."""
+    msg = FrontierArray(header=header)
+    for f in frontiers:
+        msg.frontiers.append(FrontierMsg(
+            id=f.id, size=f.size, position=Point(x=f.position[0], y=f.position[1], z=z)))
+    return msg
+
+
+def msg_to_frontiers(msg: FrontierArray) -> list[Frontier]:
+    """oval_interfaces/FrontierArray -> core frontiers (without their cell lists)."""
+    return [
+        Frontier(int(f.id), (float(f.position.x), float(f.position.y)), int(f.size),
+                 np.zeros((0, 2), dtype=np.int64))
+        for f in msg.frontiers
+        if math.isfinite(f.position.x) and math.isfinite(f.position.y)
+    ]

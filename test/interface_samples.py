@@ -10,7 +10,7 @@ from typing import Any
 
 MESSAGES = [
     "Detection", "Detections", "MemoryEntry", "MemoryEntryArray", "Frontier", "FrontierArray",
-    "NavigationStatus",
+    "NavigationStatus", "SegmentationClasses",
 ]
 SERVICES = [
     "RequestGoal", "QueryMemory", "RemoveMemoryEntry", "MemoryStore", "MapFile", "SimStep",

@@ -1,0 +1,202 @@
+"""``mapping`` node: depth + camera_info + camera pose -> map, explored area, frontiers.
+
+Inputs are matched by exact stamp (a frame and the pose it was taken from). Outputs carry
+the stamp of the newest integrated frame, so a consumer knows which frame a map reflects.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid
+from oval_interfaces.msg import FrontierArray
+from oval_interfaces.srv import MapFile
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import ColorRGBA, Header
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from oval_ros import qos
+from oval_ros.mapping.frontiers import FrontierConfig, extract_frontiers
+from oval_ros.mapping.map_io import load_map, save_map
+from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
+from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.ros_convert import (
+    ConversionError,
+    camera_info_to_intrinsics,
+    depth_to_metres,
+    frontiers_to_msg,
+    occupancy_to_msg,
+    pose_to_matrix,
+    stamp_to_ns,
+)
+from oval_ros.sync import StampSynchronizer
+
+
+class MappingNode(Node):
+    """Thin adapter around :class:`oval_ros.mapping.obstacle_map.ObstacleMap`."""
+
+    def __init__(self) -> None:
+        super().__init__("mapping")
+        self._config = ObstacleMapConfig(
+            resolution=declare(self, "resolution", 0.05, "grid cell size (m)", 0.01, 1.0,
+                               read_only=True),
+            min_depth=declare(self, "min_depth", 0.5, "nearest depth used (m)", 0.0, 10.0),
+            max_depth=declare(self, "max_depth", 5.0, "farthest depth used (m)", 0.1, 20.0),
+            obstacle_min_height=declare(self, "obstacle_min_height", 0.10,
+                                        "lowest obstacle point above the floor (m)", 0.0, 2.0),
+            obstacle_max_height=declare(self, "obstacle_max_height", 1.5,
+                                        "highest obstacle point above the floor (m)", 0.1, 5.0),
+            pixel_stride=declare(self, "pixel_stride", 2, "use every n-th pixel row/column",
+                                 1, 16),
+            robot_radius=declare(self, "robot_radius", 0.18, "inflation radius (m)", 0.0, 2.0),
+            speck_max_area=declare(self, "speck_max_area", 0.1,
+                                   "enclosed unexplored blobs up to this area are absorbed "
+                                   "(m^2)", 0.0, 10.0),
+        )
+        self._frontier_config = FrontierConfig(
+            dbscan_eps=declare(self, "frontier_dbscan_eps", 0.15, "DBSCAN eps (m)", 0.01, 5.0),
+            dbscan_min_samples=declare(self, "frontier_dbscan_min_samples", 3,
+                                       "DBSCAN min_samples", 1, 100),
+            min_cluster_cells=declare(self, "frontier_min_cluster_cells", 8,
+                                      "smaller frontier clusters are dropped", 1, 10000),
+        )
+        self._camera_height = declare(self, "camera_height", 0.88,
+                                      "camera height above the floor (m): floor_z = camera z "
+                                      "- camera_height", 0.0, 3.0)
+        self._max_speed = declare(self, "max_speed", 2.0, "poses implying a faster motion "
+                                  "are rejected as jumps (m/s)", 0.01, 100.0)
+        self._jump_slack = declare(self, "jump_slack", 0.3, "distance always accepted between "
+                                   "two frames (m)", 0.0, 100.0)
+        self._map_frame = declare(self, "map_frame", "map", "frame of the published map")
+        self.map = ObstacleMap(self._config)
+        self.drops = DropCounter(self)
+        self._sync = StampSynchronizer(("depth", "info", "pose"))
+        self._last_pose: tuple[int, np.ndarray] | None = None
+
+        self._pub_map = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
+        self._pub_explored = self.create_publisher(OccupancyGrid, "explored_area", qos.LATCHED)
+        self._pub_frontiers = self.create_publisher(FrontierArray, "frontiers", qos.LATCHED)
+        self._pub_markers = self.create_publisher(MarkerArray, "frontier_markers", qos.LATCHED)
+        self.create_subscription(Image, "camera/depth/image_raw",
+                                 lambda m: self._on_input("depth", m), qos.SENSOR_SUB)
+        self.create_subscription(CameraInfo, "camera/camera_info",
+                                 lambda m: self._on_input("info", m), qos.SENSOR_SUB)
+        self.create_subscription(PoseStamped, "camera/pose",
+                                 lambda m: self._on_input("pose", m), qos.SENSOR_SUB)
+        self.create_service(Trigger, "map/clear", self._on_clear)
+        self.create_service(MapFile, "map/save", self._on_save)
+        self.create_service(MapFile, "map/load", self._on_load)
+
+    # -- input ------------------------------------------------------------------------
+    def _on_input(self, stream: str, msg: Image | CameraInfo | PoseStamped) -> None:
+        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg)
+        if frame is not None:
+            self._integrate(frame["depth"], frame["info"], frame["pose"])
+
+    def _integrate(self, depth_msg: Image, info: CameraInfo, pose: PoseStamped) -> None:
+        try:
+            depth = depth_to_metres(depth_msg)
+            intrinsics = camera_info_to_intrinsics(info)
+            t_map_optical = pose_to_matrix(pose.pose)
+        except ConversionError as err:
+            self.drops.drop("malformed", str(err))
+            return
+        if pose.header.frame_id != self._map_frame:
+            self.drops.drop("wrong_frame", f"camera pose in {pose.header.frame_id!r}")
+            return
+        stamp_ns = stamp_to_ns(depth_msg.header.stamp)
+        if self._is_jump(stamp_ns, t_map_optical[:3, 3]):
+            return
+        floor_z = float(t_map_optical[2, 3]) - self._camera_height
+        try:
+            self.map.integrate(depth, intrinsics, t_map_optical, floor_z)
+        except ValueError as err:
+            self.drops.drop("rejected_frame", str(err))
+            return
+        self._last_pose = (stamp_ns, t_map_optical[:3, 3].copy())
+        self._publish(depth_msg.header, (float(t_map_optical[0, 3]),
+                                         float(t_map_optical[1, 3])), floor_z)
+
+    def _is_jump(self, stamp_ns: int, position: np.ndarray) -> bool:
+        if self._last_pose is None:
+            return False
+        last_ns, last = self._last_pose
+        dt = (stamp_ns - last_ns) * 1e-9
+        moved = float(np.linalg.norm(position[:2] - last[:2]))
+        if moved > self._max_speed * max(dt, 0.0) + self._jump_slack:
+            self.drops.drop("pose_jump", f"{moved:.2f} m in {dt:.2f} s; call map/clear "
+                            "after relocating the robot")
+            return True
+        return False
+
+    # -- output -----------------------------------------------------------------------
+    def _publish(self, source: Header, robot_xy: tuple[float, float], floor_z: float) -> None:
+        header = Header(stamp=source.stamp, frame_id=self._map_frame)
+        occ = self.map.to_occupancy()
+        self._pub_map.publish(occupancy_to_msg(occ, header, floor_z))
+        explored = np.where(occ.data >= 0, 0, -1).astype(np.int8)
+        self._pub_explored.publish(occupancy_to_msg(
+            OccupancyExport(explored, occ.origin, occ.resolution), header, floor_z))
+        frontiers = extract_frontiers(self.map, robot_xy, self._frontier_config)
+        self._pub_frontiers.publish(frontiers_to_msg(frontiers, header, floor_z))
+        self._pub_markers.publish(self._markers(frontiers_to_msg(frontiers, header, floor_z)))
+
+    @staticmethod
+    def _markers(frontiers: FrontierArray) -> MarkerArray:
+        out = MarkerArray(markers=[Marker(header=frontiers.header, ns="frontiers",
+                                          action=Marker.DELETEALL)])
+        for f in frontiers.frontiers:
+            m = Marker(header=frontiers.header, ns="frontiers", id=int(f.id),
+                       type=Marker.SPHERE, action=Marker.ADD)
+            m.pose.position = f.position
+            m.pose.orientation.w = 1.0
+            size = 0.15 + 0.05 * math.log1p(f.size)
+            m.scale.x = m.scale.y = m.scale.z = size
+            m.color = ColorRGBA(r=0.1, g=0.6, b=1.0, a=0.9)
+            out.markers.append(m)
+        return out
+
+    # -- services ---------------------------------------------------------------------
+    def _on_clear(self, _: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.map.clear()
+        self._last_pose = None
+        self._sync.reset()
+        response.success, response.message = True, "map cleared"
+        return response
+
+    def _on_save(self, request: MapFile.Request, response: MapFile.Response) -> MapFile.Response:
+        if not request.path:
+            response.success, response.message = False, "empty path"
+            return response
+        try:
+            yaml_path = save_map(self.map.to_occupancy(), Path(request.path).with_suffix(".yaml"))
+        except OSError as err:
+            response.success, response.message = False, f"cannot save: {err}"
+            return response
+        response.success, response.message = True, f"saved {yaml_path}"
+        return response
+
+    def _on_load(self, request: MapFile.Request, response: MapFile.Response) -> MapFile.Response:
+        try:
+            occ = load_map(Path(request.path).with_suffix(".yaml"))
+        except (OSError, ValueError) as err:
+            response.success, response.message = False, f"cannot load: {err}"
+            return response
+        self.map = ObstacleMap.from_occupancy(occ, self._config)
+        self._last_pose = None
+        self._sync.reset()
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self._map_frame)
+        self._pub_map.publish(occupancy_to_msg(occ, header))
+        response.success, response.message = True, f"loaded {occ.data.shape[1]}x" \
+            f"{occ.data.shape[0]} cells"
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run oval_ros mapping``."""
+    run_node(MappingNode, args)

@@ -1,0 +1,51 @@
+"""Exact-stamp synchronisation of several streams (what message_filters would do; no ROS).
+
+Items arrive per stream keyed by their stamp in integer nanoseconds; a set is complete when
+every stream has an item for the same stamp. Incomplete sets older than the newest complete
+one, or beyond ``max_pending`` stamps, are discarded and counted, so memory stays bounded.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+
+class StampSynchronizer:
+    """Collects items of ``streams`` and returns each complete same-stamp set once."""
+
+    def __init__(self, streams: tuple[str, ...], max_pending: int = 10) -> None:
+        if not streams or max_pending < 1:
+            raise ValueError("need at least one stream and max_pending >= 1")
+        self.streams = streams
+        self.max_pending = max_pending
+        self._pending: OrderedDict[int, dict[str, Any]] = OrderedDict()
+        self.discarded = 0
+        self._newest_done = -1
+
+    def add(self, stream: str, stamp_ns: int, item: Any) -> dict[str, Any] | None:
+        """Add one item; returns the complete set for ``stamp_ns`` when this completes it."""
+        if stream not in self.streams:
+            raise KeyError(f"unknown stream {stream!r}")
+        if stamp_ns <= self._newest_done:
+            self.discarded += 1  # late: a newer set was already delivered
+            return None
+        entry = self._pending.setdefault(stamp_ns, {})
+        entry[stream] = item
+        if len(entry) < len(self.streams):
+            while len(self._pending) > self.max_pending:
+                self._pending.popitem(last=False)
+                self.discarded += 1
+            return None
+        # Complete: deliver it and forget everything older (it can never complete in order).
+        for stamp in [s for s in self._pending if s <= stamp_ns]:
+            if stamp != stamp_ns:
+                self.discarded += 1
+            del self._pending[stamp]
+        self._newest_done = stamp_ns
+        return entry
+
+    def reset(self) -> None:
+        """Forget everything (after a world reset)."""
+        self._pending.clear()
+        self._newest_done = -1

@@ -1,0 +1,87 @@
+"""``auto_labeller`` node: the simulator's open-vocabulary detector stand-in.
+
+Segmentation (32SC1) + depth (32FC1) frames with the same stamp, and the simulator's
+instance-class table, in; ``detections`` (oval_interfaces/Detections, same stamp and frame)
+out. A real labeller (Grounded-SAM2, Florence-2) replaces this node by publishing the same
+message on the same topic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from oval_interfaces.msg import Detections, SegmentationClasses
+from rclpy.node import Node
+from sensor_msgs.msg import Image
+
+from oval_ros import qos
+from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.ros_convert import (
+    ConversionError,
+    depth_to_metres,
+    detections_to_msg,
+    image_to_numpy,
+    stamp_to_ns,
+)
+from oval_ros.sync import StampSynchronizer
+from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load_vocabulary
+
+
+class AutoLabellerNode(Node):
+    """Thin adapter around :class:`sim_bridge.labeller.AutoLabeller`."""
+
+    def __init__(self) -> None:
+        super().__init__("auto_labeller")
+        self._seed = declare(self, "seed", 0, "labeller noise seed (per-frame streams)", 0,
+                             2**31 - 1, read_only=True)
+        noise = declare(self, "noise_scale", 1.0, "multiplier of every error rate (0 = perfect)",
+                        0.0, 5.0, read_only=True)
+        vocab_file = declare(self, "vocabulary_file", "",
+                             "YAML vocabulary of wordings per category ('' = built-in)",
+                             read_only=True)
+        self.labeller = AutoLabeller(
+            load_vocabulary(vocab_file or None), LabellerConfig(noise_scale=noise), self._seed)
+        self._instances: dict[int, InstanceInfo] = {}
+        self._sync = StampSynchronizer(("seg", "depth"))
+        self.drops = DropCounter(self)
+        self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
+        self.create_subscription(Image, "camera/segmentation/image_raw",
+                                 lambda m: self._on_image("seg", m), qos.SENSOR_SUB)
+        self.create_subscription(Image, "camera/depth/image_raw",
+                                 lambda m: self._on_image("depth", m), qos.SENSOR_SUB)
+        self.create_subscription(SegmentationClasses, "sim/segmentation_classes",
+                                 self._on_classes, qos.LATCHED)
+
+    def _on_classes(self, msg: SegmentationClasses) -> None:
+        if not len(msg.ids) == len(msg.categories) == len(msg.color_names):
+            self.drops.drop("bad_classes", "parallel arrays of different lengths")
+            return
+        self._instances = {
+            int(i): InstanceInfo(str(c), str(n))
+            for i, c, n in zip(msg.ids, msg.categories, msg.color_names, strict=True)
+        }
+        self._sync.reset()
+
+    def _on_image(self, stream: str, msg: Image) -> None:
+        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg)
+        if frame is None:
+            return
+        try:
+            seg = image_to_numpy(frame["seg"], ("32SC1",)).astype(np.int32, copy=False)
+            depth = depth_to_metres(frame["depth"])
+        except ConversionError as err:
+            self.drops.drop("bad_image", str(err))
+            return
+        if seg.shape != depth.shape:
+            self.drops.drop("size_mismatch", f"segmentation {seg.shape} vs depth {depth.shape}")
+            return
+        if not self._instances:
+            self.drops.drop("no_classes", "no sim/segmentation_classes received yet")
+            return
+        stamp_ns = stamp_to_ns(frame["seg"].header.stamp)
+        detections = self.labeller.label(seg, depth, self._instances, frame_key=stamp_ns)
+        self._pub.publish(detections_to_msg(detections, frame["seg"].header))
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run oval_ros auto_labeller``."""
+    run_node(AutoLabellerNode, args)

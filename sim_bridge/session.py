@@ -1,0 +1,149 @@
+"""The bridge's state without ROS: which world is loaded, where the robot is, sim time.
+
+The node only converts what this returns into messages, so its rules (what is refused, when
+time advances) are unit-testable and shared with the benchmark's bare-rate comparison.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from oval_ros.actions import Action
+from sim_bridge.episodes import Episode, generate_objectnav_episodes, load_dataset, load_world
+from sim_bridge.ground_truth import floor_ground_truth, is_success
+from sim_bridge.simulator import Observation, SimConfig, Simulator, StepResult
+from sim_bridge.world import World, generate_world
+
+
+@dataclass(frozen=True)
+class StopEvaluation:
+    """Ground truth for a STOP at the robot's current pose (evaluation only)."""
+
+    within_success_distance: bool
+    geodesic_distance: float
+    path_length: float
+
+
+class SimSession:
+    """One simulator at a time; every refusal raises ValueError/RuntimeError unchanged."""
+
+    def __init__(self, config: SimConfig, step_duration: float) -> None:
+        if not step_duration > 0.0:
+            raise ValueError("step_duration must be > 0")
+        self.config = config
+        self.step_duration = step_duration
+        self.sim: Simulator | None = None
+        self.episode: Episode | None = None
+        self.step_count = 0
+        # Sim time never goes back, also across resets, so stamps stay unique.
+        self._ticks = 0
+
+    @property
+    def world(self) -> World:
+        """The loaded world (RuntimeError before a reset)."""
+        return self._require().world
+
+    @property
+    def time(self) -> float:
+        """Sim time in seconds of the newest frame."""
+        return self._ticks * self.step_duration
+
+    def _require(self) -> Simulator:
+        if self.sim is None:
+            raise RuntimeError("no world loaded: call reset first")
+        return self.sim
+
+    def _place(self, world: World, start: tuple[float, float, float], floor: int) -> None:
+        """Load ``world`` (reusing the current one if equal) and put the robot at ``start``;
+        on a refused pose the previous world and pose stay as they were."""
+        same = self.sim is not None and self.sim.world.content_hash() == world.content_hash()
+        sim = self.sim if same and self.sim is not None else Simulator(world, self.config)
+        try:
+            sim.reset(start[0], start[1], start[2], floor)
+        except ValueError:
+            if sim is not self.sim:
+                sim.close()
+            raise
+        if sim is not self.sim:
+            if self.sim is not None:
+                self.sim.close()
+            self.sim = sim
+
+    def reset_episode(self, episode_file: str, episode_id: str) -> Episode | None:
+        """Load an episode of a dataset file: its world and start pose."""
+        path = Path(episode_file)
+        if not path.is_file():
+            raise ValueError(f"episode file {episode_file!r} does not exist")
+        dataset = load_dataset(path)
+        episodes = {e.episode_id: e for g in dataset.groups for e in g.episodes}
+        if episode_id not in episodes:
+            raise ValueError(f"episode {episode_id!r} is not in {episode_file}")
+        episode = episodes[episode_id]
+        ref = next(w for w in dataset.worlds if w.name == episode.scene)
+        start = (episode.start_xyz[0], episode.start_xyz[1], episode.start_yaw)
+        self._place(load_world(ref), start, episode.floor)
+        return self._started(episode)
+
+    def reset_world(
+        self, world_seed: int, floor: int, start: tuple[float, float, float] | None
+    ) -> Episode | None:
+        """Load a generated world; without ``start`` the robot goes to a seeded free spot."""
+        world = generate_world(world_seed)
+        if floor not in {f.index for f in world.floors}:
+            raise ValueError(f"world {world_seed} has no floor {floor}")
+        if start is None:
+            # A seeded episode start: a free, reachable cell of that floor.
+            candidates = [
+                e for e in generate_objectnav_episodes(world, 8, world_seed) if e.floor == floor
+            ]
+            if not candidates:
+                raise ValueError(f"no free start found on floor {floor} of world {world_seed}")
+            episode = candidates[0]
+            start = (episode.start_xyz[0], episode.start_xyz[1], episode.start_yaw)
+        else:
+            episode = None
+        if not all(math.isfinite(v) for v in start):
+            raise ValueError("start pose must be finite")
+        self._place(world, start, floor)
+        return self._started(episode)
+
+    def _started(self, episode: Episode | None) -> Episode | None:
+        self.episode = episode
+        self.step_count = 0
+        self._ticks += 1
+        return episode
+
+    def step(self, action: int) -> StepResult:
+        """Apply an action code; unknown codes and steps before a reset are refused."""
+        sim = self._require()
+        try:
+            act = Action(int(action))
+        except ValueError:
+            raise ValueError(f"unknown action code {action}; valid: "
+                             f"{', '.join(f'{a.value}={a.name}' for a in Action)}") from None
+        result = sim.step(act)
+        self.step_count += 1
+        self._ticks += 1
+        return result
+
+    def observe(self) -> Observation:
+        """Render the current frame."""
+        return self._require().observe()
+
+    def evaluate_stop(self, category: str) -> StopEvaluation:
+        """Would a STOP here succeed for ``category``? Ground truth: evaluator use only."""
+        sim = self._require()
+        pose = sim.pose
+        world = sim.world
+        if category not in world.categories():
+            raise ValueError(f"category {category!r} is not in this world")
+        within = is_success(world, category, pose.floor, pose.x, pose.y)
+        geodesic = floor_ground_truth(world, pose.floor).path_length_from(category, pose.x, pose.y)
+        return StopEvaluation(within, geodesic, sim.path_length)
+
+
+def with_resolution(config: SimConfig, width: int, height: int) -> SimConfig:
+    """A copy of ``config`` at another resolution (validated by SimConfig)."""
+    return replace(config, width=width, height=height)
