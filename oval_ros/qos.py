@@ -14,6 +14,18 @@ from rclpy.qos import (
 # so they connect to reliable and best-effort publishers alike and never stall on loss.
 SENSOR_SUB = qos_profile_sensor_data
 
+# The same streams received reliably: for reproducible runs (the mission and the ROS-level
+# tests), where a dropped frame would make a ROS run differ from the in-process one.
+# Needs a reliable publisher (our sim_bridge and labeller publish reliably).
+SENSOR_SUB_RELIABLE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def sensor_subscription(reliable: bool) -> QoSProfile:
+    """The sensor subscription profile a node's ``reliable_sensors`` parameter selects."""
+    return SENSOR_SUB_RELIABLE if reliable else SENSOR_SUB
+
 # Publishers of sensor streams: reliable (the "system default" REP 2003 asks drivers for),
 # compatible with both reliable and best-effort subscribers.
 SENSOR_PUB = QoSProfile(

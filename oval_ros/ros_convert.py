@@ -14,6 +14,7 @@ from oval_interfaces.msg import Detection as DetectionMsg
 from oval_interfaces.msg import Detections as DetectionsMsg
 from oval_interfaces.msg import Frontier as FrontierMsg
 from oval_interfaces.msg import FrontierArray
+from oval_interfaces.msg import MemoryEntry as MemoryEntryMsg
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
 
@@ -21,6 +22,7 @@ from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.obstacle_map import OccupancyExport
+from oval_ros.memory.entry import MemoryEntry
 
 # encoding -> (numpy dtype, channels)
 _ENCODINGS: dict[str, tuple[type, int]] = {
@@ -262,3 +264,30 @@ def msg_to_frontiers(msg: FrontierArray) -> list[Frontier]:
         for f in msg.frontiers
         if math.isfinite(f.position.x) and math.isfinite(f.position.y)
     ]
+
+
+def entry_to_msg(entry: MemoryEntry, bins: tuple[int, int, int]) -> MemoryEntryMsg:
+    """Core memory entry -> oval_interfaces/MemoryEntry (crops stay in the memory node)."""
+    x, y, z = (float(v) for v in entry.position)
+    return MemoryEntryMsg(
+        id=int(entry.id), label=entry.label, position=Point(x=x, y=y, z=z),
+        confidence=float(entry.confidence),
+        histogram=array.array("f", np.asarray(entry.histogram, dtype=np.float32).tobytes()),
+        histogram_bins=list(bins), crop_count=len(entry.crops),
+        observations=int(entry.observations), first_seen=seconds_to_stamp(entry.first_seen),
+        last_seen=seconds_to_stamp(entry.last_seen), scene_key=entry.scene_key,
+    )
+
+
+def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:
+    """oval_interfaces/MemoryEntry -> core entry without crops (a subscriber's mirror)."""
+    position = np.array([msg.position.x, msg.position.y, msg.position.z], dtype=np.float64)
+    if not np.all(np.isfinite(position)):
+        raise ConversionError(f"entry {msg.id} has a non-finite position")
+    return MemoryEntry(
+        id=int(msg.id), label=str(msg.label), position=position,
+        histogram=np.asarray(msg.histogram, dtype=np.float32),
+        confidence=float(msg.confidence), first_seen=stamp_to_seconds(msg.first_seen),
+        last_seen=stamp_to_seconds(msg.last_seen), observations=int(msg.observations),
+        scene_key=str(msg.scene_key),
+    )

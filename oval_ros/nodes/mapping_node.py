@@ -74,6 +74,9 @@ class MappingNode(Node):
                                    "two frames (m)", 0.0, 100.0)
         self._map_frame = declare(self, "map_frame", "map", "frame of the published map")
         self.map = ObstacleMap(self._config)
+        sensor_qos = qos.sensor_subscription(declare(
+            self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
+            "runs) instead of best effort (REP 2003)", read_only=True))
         self.drops = DropCounter(self)
         self._sync = StampSynchronizer(("depth", "info", "pose"))
         self._last_pose: tuple[int, np.ndarray] | None = None
@@ -83,11 +86,11 @@ class MappingNode(Node):
         self._pub_frontiers = self.create_publisher(FrontierArray, "frontiers", qos.LATCHED)
         self._pub_markers = self.create_publisher(MarkerArray, "frontier_markers", qos.LATCHED)
         self.create_subscription(Image, "camera/depth/image_raw",
-                                 lambda m: self._on_input("depth", m), qos.SENSOR_SUB)
+                                 lambda m: self._on_input("depth", m), sensor_qos)
         self.create_subscription(CameraInfo, "camera/camera_info",
-                                 lambda m: self._on_input("info", m), qos.SENSOR_SUB)
+                                 lambda m: self._on_input("info", m), sensor_qos)
         self.create_subscription(PoseStamped, "camera/pose",
-                                 lambda m: self._on_input("pose", m), qos.SENSOR_SUB)
+                                 lambda m: self._on_input("pose", m), sensor_qos)
         self.create_service(Trigger, "map/clear", self._on_clear)
         self.create_service(MapFile, "map/save", self._on_save)
         self.create_service(MapFile, "map/load", self._on_load)

@@ -1,0 +1,25 @@
+# Parameters of the memory node (open-semantic object memory, paper Sec. III-C).
+/**:
+  ros__parameters:
+    histogram_bins: [8, 8, 4]     # HSV bins of the scene descriptor H
+    max_label_length: 64          # longer labels are refused
+    sigma: 10.0                   # confidence C = exp(-sigma |p - p_c| D / A_b)
+    lambda_h: 0.5                 # S_m weights (paper)
+    lambda_x: 0.5
+    k: 8.0                        # sigmoid slope of the distance term (1/m, paper)
+    tau_l: 0.2                    # below: new instance (paper)
+    tau_u: 0.8                    # above: same instance (paper)
+    tau_m: 20                     # feature matches for the same instance (paper: 60)
+    buffer_size: 5                # image crops per entry (N)
+    crop_max_side: 128            # crop size (px)
+    feature_method: sift          # sift or orb
+    use_feature_matching: true
+    db_path: ""                   # "" = $ROS_HOME/oval/memory.sqlite
+    scene_key: default            # scene/floor group loaded at start-up
+    map_frame: map
+    reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
+    use_wordnet: false            # WordNet layer (nltk + Debian wordnet-base)
+    wordnet_dir: ""               # "" = $NLTK_DATA/corpora/wordnet
+    llm_base_url: ""              # OpenAI-compatible synonyms endpoint ("" = env or off)
+    llm_model: ""
+    llm_timeout: 5.0

@@ -1,0 +1,16 @@
+# Parameters of the sim_bridge node (pybullet world as a robot's sensors).
+/**:
+  ros__parameters:
+    width: 320                # image width (px)
+    height: 240               # image height (px)
+    hfov_deg: 79.0            # horizontal field of view (deg)
+    camera_height: 0.88       # camera above the floor (m)
+    depth_min: 0.5            # nearer returns are -inf (REP 118)
+    depth_max: 5.0            # farther returns are +inf (REP 118)
+    step_duration: 0.25       # sim time per action (s), published on /clock
+    world_seed: 0             # world generated at start-up
+    floor: 0                  # floor the robot starts on
+    load_on_start: true       # load world_seed at start-up (else wait for sim/reset)
+    map_frame: map
+    base_frame: base_link
+    camera_frame: camera_color_optical_frame

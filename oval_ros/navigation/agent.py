@@ -1,0 +1,434 @@
+"""OVAL's navigation loop (paper Algorithm 1) as a step-driven generator (no ROS).
+
+Protocol: ``OvalAgent.run(goal, synonyms, first_percept)`` is a generator that yields one
+:class:`~oval_ros.actions.Action` at a time and must be sent the :class:`Percept` observed
+after executing it; its return value (``StopIteration.value``) is the
+:class:`EpisodeOutcome`. A STOP is the last action: the value sent after it is ignored.
+:class:`AgentRun` wraps this as ``start(percept) -> Action | None`` and
+``step(percept) -> Action | None`` (None: the episode is over, ``outcome`` is set), which is
+all a harness — the in-process benchmark or a ROS node's callbacks — has to drive.
+
+Every branch of the loop is a named generator used with ``yield from``; every action goes
+through ``_act``, which counts steps and ends the episode (by an internal exception) when
+the step budget is spent.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator, Sequence
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+import numpy as np
+
+from oval_ros.actions import Action
+from oval_ros.geometry import wrap_angle
+from oval_ros.mapping.follower import FollowerConfig, FollowStatus, PathFollower
+from oval_ros.mapping.frontiers import Frontier, frontier_positions
+from oval_ros.mapping.obstacle_map import ObstacleMap
+from oval_ros.mapping.planner import distance_field, goal_region
+from oval_ros.mapping.scoring import (
+    CooccurrenceTable,
+    ScoringConfig,
+    choose_frontier,
+    nearest_frontier,
+)
+from oval_ros.navigation.lifelong import LifelongState
+from oval_ros.navigation.percept import (
+    Candidate,
+    EndReason,
+    EpisodeOutcome,
+    Percept,
+    Target,
+    TargetKind,
+)
+from oval_ros.navigation.verification import (
+    VerificationConfig,
+    VerificationResult,
+    View,
+    goal_terms,
+    verify,
+)
+from oval_ros.navigation.vision_endpoint import VisionEndpoint
+from oval_ros.navigation.world_view import WorldView
+
+Steps = Generator[Action, Percept, None]
+
+
+class FrontierPolicy(Enum):
+    """OVAL's probability score (Eq. 2-3), or the nearest frontier by path (baseline)."""
+
+    SCORE = "score"
+    NEAREST = "nearest"
+
+
+class GoResult(Enum):
+    """How a trip to a target ended."""
+
+    ARRIVED = "arrived"
+    UNREACHABLE = "unreachable"
+    STEP_CAP = "step_cap"
+    INTERRUPTED = "interrupted"  # a new goal candidate appeared in memory on the way
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Tunables of the loop.
+
+    ``goal_radius``: a candidate is reached within this distance of its memory position X;
+    0.7 m keeps a STOP inside the 1.0 m success radius with 0.3 m for the error of X.
+    ``target_step_cap``: steps allowed for one trip before the target is given up.
+    ``interrupt_on_new_candidate``: leave a frontier trip when memory gains a new goal
+    candidate (Algorithm 1 queries memory again at once instead of after the trip).
+    ``failed_spot_radius``: candidates this close to a spot that failed verification in
+    this episode are skipped (a repeated wrong label there would loop forever).
+    """
+
+    max_steps: int = 500
+    look_around_turns: int = 12
+    goal_radius: float = 0.7
+    target_step_cap: int = 150
+    face_tolerance: float = math.radians(15.0)
+    frontier_policy: FrontierPolicy = FrontierPolicy.SCORE
+    scoring: ScoringConfig = field(default_factory=ScoringConfig)
+    follower: FollowerConfig = field(default_factory=FollowerConfig)
+    use_verification: bool = True
+    verification: VerificationConfig = field(default_factory=VerificationConfig)
+    interrupt_on_new_candidate: bool = True
+    failed_spot_radius: float = 0.5
+    random_walk_forward: int = 8
+
+
+class _BudgetSpent(Exception):
+    """The step budget ran out (unwinds the generator stack to ``run``)."""
+
+
+class OvalAgent:
+    """Algorithm 1 over a :class:`WorldView`; ``seed`` feeds every random choice."""
+
+    def __init__(
+        self,
+        config: AgentConfig,
+        view: WorldView,
+        lifelong: LifelongState,
+        seed: int,
+        table: CooccurrenceTable | None = None,
+        endpoint: VisionEndpoint | None = None,
+    ) -> None:
+        self.config = config
+        self.view = view
+        self.lifelong = lifelong
+        self.rng = np.random.default_rng(seed)
+        self.table = table or CooccurrenceTable.load()
+        self.endpoint = endpoint
+        if config.verification.use_vision_endpoint and endpoint is None:
+            self.endpoint = VisionEndpoint(config.verification.endpoint)
+        self.verifications: list[VerificationResult] = []
+        self._percept: Percept | None = None
+
+    # --- Algorithm 1 ----------------------------------------------------------------------
+    def run(self, goal: str, synonyms: Sequence[str], percept: Percept
+            ) -> Generator[Action, Percept, EpisodeOutcome]:
+        """The episode for one goal (see the module docstring for the protocol)."""
+        self._begin(goal, synonyms, percept)
+        try:
+            yield from self._look_around()
+            while True:
+                chosen = self._select_candidate()
+                if chosen is not None:
+                    if (yield from self._pursue(*chosen)):
+                        self._spend_step()
+                        yield Action.STOP
+                        return self._outcome(True)
+                    continue
+                frontier = self._choose_frontier()
+                if frontier is not None:
+                    yield from self._explore(frontier)
+                else:
+                    yield from self._random_walk()
+        except _BudgetSpent:
+            return self._outcome(False)
+
+    def _look_around(self) -> Steps:
+        """Turn 360° in place (12 × 30°), letting mapping and memory see all around."""
+        for _ in range(self.config.look_around_turns):
+            yield from self._act(Action.TURN_LEFT)
+
+    def _pursue(self, candidate: Candidate, radius: float) -> Generator[Action, Percept, bool]:
+        """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
+        candidate that cannot be reached is marked tried; one that fails verification is
+        also removed from memory."""
+        target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
+        self._target = target
+        result = yield from self._go_to(candidate.xy, radius, watch=None)
+        if result is not GoResult.ARRIVED:
+            self._mark_tried(candidate)
+            return False
+        yield from self._face(candidate.xy)
+        if not self.config.use_verification:
+            self._reason = EndReason.ARRIVED
+            return True
+        check = yield from self._verify(candidate)
+        self._target = replace(target, score=check.score)
+        if check.passed:
+            self._reason = EndReason.VERIFIED
+            return True
+        self.view.remove_entry(candidate.id)
+        self._failed_spots.append(candidate.xy)
+        self._mark_tried(candidate)
+        return False
+
+    def _explore(self, frontier: Frontier) -> Steps:
+        """Go to a frontier, mark it tried, look around there. A trip cut short by a new
+        goal candidate leaves the frontier untried (the loop turns to the candidate)."""
+        self._target = Target(TargetKind.FRONTIER, frontier.position)
+        self._frontiers_tried += 1
+        watch = (
+            {c.id for c in self._untried_candidates()}
+            if self.config.interrupt_on_new_candidate else None
+        )
+        result = yield from self._go_to(frontier.position, None, watch)
+        if result is GoResult.INTERRUPTED:
+            return
+        self.lifelong.tried_frontiers.add(frontier.position)
+        if result is GoResult.ARRIVED:
+            yield from self._look_around()
+
+    def _random_walk(self) -> Steps:
+        """No candidate, no frontier: turn a random number of times, then walk straight
+        until blocked or ``random_walk_forward`` steps."""
+        for _ in range(int(self.rng.integers(0, 12))):
+            yield from self._act(Action.TURN_LEFT)
+        for _ in range(self.config.random_walk_forward):
+            yield from self._act(Action.MOVE_FORWARD)
+            if self._now.collided:
+                break
+
+    # --- choices --------------------------------------------------------------------------
+    def _untried_candidates(self) -> list[Candidate]:
+        """Memory hits for the goal minus tried ids and spots that failed verification."""
+        r2 = self.config.failed_spot_radius ** 2
+        return [
+            c for c in self.view.candidates(self._terms)
+            if c.id not in self.lifelong.tried_candidates
+            and all((c.xy[0] - f[0]) ** 2 + (c.xy[1] - f[1]) ** 2 > r2
+                    for f in self._failed_spots)
+        ]
+
+    def _select_candidate(self) -> tuple[Candidate, float] | None:
+        """The untried candidate with the highest confidence, then the shortest path to its
+        goal region, and the region radius to plan for; unreachable candidates wait
+        (exploration may open a way to them).
+
+        The follower also arrives at the end of its path within ``goal_tolerance``, so the
+        plan aims at ``goal_radius − goal_tolerance`` to end within ``goal_radius``; when
+        that inner region cannot be reached (an object deep on furniture) it aims at
+        ``goal_radius`` itself."""
+        candidates = self._untried_candidates()
+        if not candidates:
+            return None
+        omap = self._planning_map()
+        f = distance_field(omap, self._now.xy, self.config.follower.planner)
+        if f is None:
+            return None
+        outer = self.config.goal_radius
+        inner = max(outer - self.config.follower.goal_tolerance, omap.resolution)
+        best: tuple[float, float, int] | None = None
+        chosen = None
+        for c in candidates:
+            for radius in (inner, outer):
+                region = goal_region(omap, c.xy, radius)
+                d = float(f.dist[region].min()) if region.any() else math.inf
+                if math.isfinite(d):
+                    break
+            key = (-c.confidence, d, c.id)
+            if math.isfinite(d) and (best is None or key < best):
+                best, chosen = key, (c, radius)
+        return chosen
+
+    def _choose_frontier(self) -> Frontier | None:
+        """An untried frontier by OVAL's score (or the nearest by path, per config)."""
+        frontiers = self.lifelong.tried_frontiers.filter(self.view.frontiers(self._now.xy))
+        if not frontiers:
+            return None
+        if self.config.frontier_policy is FrontierPolicy.NEAREST:
+            f = distance_field(self._planning_map(), self._now.xy, self.config.follower.planner)
+            lengths = None if f is None else f.at(frontier_positions(frontiers))
+            return nearest_frontier(frontiers, self._now.xy, lengths)
+        return choose_frontier(
+            frontiers, self._now.xy, np.array(self._trajectory), self.view.remembered_objects(),
+            self._goal, self.table, self.config.scoring, self.rng,
+        )
+
+    # --- motion ---------------------------------------------------------------------------
+    def _go_to(self, goal_xy: tuple[float, float], radius: float | None,
+               watch: set[int] | None) -> Generator[Action, Percept, GoResult]:
+        """Follow a planned path to a point (or to within ``radius`` of it), replanning when
+        the path is blocked on the current map or a forward move bumped into something."""
+        follower = PathFollower(self.config.follower)
+        for _ in range(self.config.target_step_cap):
+            if watch is not None and any(c.id not in watch for c in self._untried_candidates()):
+                return GoResult.INTERRUPTED
+            p = self._now
+            action = follower.next_action((p.x, p.y, p.yaw), self._planning_map(), goal_xy,
+                                          radius)
+            if action is None:
+                arrived = follower.status is FollowStatus.ARRIVED
+                return GoResult.ARRIVED if arrived else GoResult.UNREACHABLE
+            yield from self._act(action)
+            if action is Action.MOVE_FORWARD and self._now.collided:
+                self._bump(p.x, p.y, p.yaw)
+                follower.reset()
+        return GoResult.STEP_CAP
+
+    def _face(self, target_xy: tuple[float, float]) -> Steps:
+        """Turn until the heading is within ``face_tolerance`` of the target."""
+        for _ in range(6):
+            p = self._now
+            err = wrap_angle(math.atan2(target_xy[1] - p.y, target_xy[0] - p.x) - p.yaw)
+            if abs(err) <= self.config.face_tolerance:
+                return
+            yield from self._act(Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT)
+
+    def _verify(self, candidate: Candidate) -> Generator[Action, Percept, VerificationResult]:
+        """Turn 360° collecting K views, then S = ω·φ + (1 − ω)·C_i with the entry's
+        confidence as it stands after those views (they refresh the memory too)."""
+        cfg = self.config.verification
+        views: list[View] = []
+        images = []
+        for _ in range(cfg.views):
+            yield from self._act(Action.TURN_LEFT)
+            p = self._now
+            views.append(View(p.detections, p.image_width, p.image_height))
+            if p.rgb is not None:
+                images.append(p.rgb)
+        now = {c.id: c for c in self.view.candidates(self._terms)}
+        confidence = now[candidate.id].confidence if candidate.id in now else candidate.confidence
+        result = verify(views, self._goal, self._synonyms, confidence, cfg, self.endpoint, images)
+        self.verifications.append(result)
+        return result
+
+    def _planning_map(self) -> ObstacleMap:
+        """The view's map, plus the cells where forward moves bumped into something (marked
+        on a copy made through the occupancy round trip, never on the view's own map)."""
+        omap = self.view.obstacle_map()
+        if not self._bumps:
+            return omap
+        cache = self._plan_cache
+        if cache is not None and cache[0] is omap and cache[1] == (omap.version, len(self._bumps)):
+            return cache[2]
+        copy = ObstacleMap.from_occupancy(omap.to_occupancy(), omap.config)
+        copy.mark_obstacle(np.array(self._bumps))
+        copy.version = omap.version  # the follower's change detection follows the source
+        self._plan_cache = (omap, (omap.version, len(self._bumps)), copy)
+        return copy
+
+    def _bump(self, x: float, y: float, yaw: float) -> None:
+        d = self.config.follower.blocked_mark_distance
+        self._bumps.append((x + d * math.cos(yaw), y + d * math.sin(yaw)))
+
+    # --- bookkeeping ----------------------------------------------------------------------
+    @property
+    def _now(self) -> Percept:
+        assert self._percept is not None
+        return self._percept
+
+    def _begin(self, goal: str, synonyms: Sequence[str], percept: Percept) -> None:
+        self._goal = goal
+        self._synonyms = list(synonyms)
+        self._terms = goal_terms(goal, synonyms)
+        self._steps = 0
+        self._candidates_tried = 0
+        self._frontiers_tried = 0
+        self._target: Target | None = None
+        self._reason = EndReason.STEP_BUDGET
+        self._failed_spots: list[tuple[float, float]] = []
+        self._bumps: list[tuple[float, float]] = []
+        self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
+        self._trajectory: list[tuple[float, float]] = []
+        self.verifications = []
+        self._observe(percept)
+        self._in_memory_at_start = {c.id for c in self.view.candidates(self._terms)}
+
+    def _spend_step(self) -> None:
+        if self._steps >= self.config.max_steps:
+            raise _BudgetSpent
+        self._steps += 1
+
+    def _act(self, action: Action) -> Steps:
+        """Emit one action and take in the percept that follows it."""
+        self._spend_step()
+        percept = yield action
+        self._observe(percept)
+
+    def _observe(self, percept: Percept) -> None:
+        """Keep the percept; the footprint P_τ gains the position when it changed (a turn in
+        place adds nothing, so o_f counts places, not time spent there)."""
+        self._percept = percept
+        if not self._trajectory or self._trajectory[-1] != percept.xy:
+            self._trajectory.append(percept.xy)
+
+    def _mark_tried(self, candidate: Candidate) -> None:
+        self.lifelong.tried_candidates.add(candidate.id)
+        self._candidates_tried += 1
+
+    def _outcome(self, stopped: bool) -> EpisodeOutcome:
+        target = self._target
+        used = (stopped and target is not None and target.entry_id in self._in_memory_at_start)
+        return EpisodeOutcome(
+            stopped=stopped,
+            reason=self._reason if stopped else EndReason.STEP_BUDGET,
+            steps=self._steps,
+            candidates_tried=self._candidates_tried,
+            frontiers_tried=self._frontiers_tried,
+            memory_used=used,
+            final_target=target,
+        )
+
+
+class AgentRun:
+    """One goal's episode as ``start(percept)`` then ``step(percept)`` calls."""
+
+    def __init__(self, agent: OvalAgent, goal: str, synonyms: Sequence[str]) -> None:
+        self.agent = agent
+        self.goal = goal
+        self.synonyms = list(synonyms)
+        self.outcome: EpisodeOutcome | None = None
+        self._gen: Generator[Action, Percept, EpisodeOutcome] | None = None
+        self._last: Percept | None = None
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode is over (``outcome`` is set)."""
+        return self.outcome is not None
+
+    def start(self, percept: Percept) -> Action | None:
+        """The first action for the percept at the start pose (None: over at once)."""
+        if self._gen is not None:
+            raise RuntimeError("AgentRun.start() called twice")
+        self._gen = self.agent.run(self.goal, self.synonyms, percept)
+        self._last = percept
+        return self._advance(None)
+
+    def step(self, percept: Percept) -> Action | None:
+        """The next action given the percept after the previous one (None: over)."""
+        if self._gen is None or self.outcome is not None:
+            raise RuntimeError("step() needs a started, unfinished run")
+        self._last = percept
+        return self._advance(percept)
+
+    def _advance(self, percept: Percept | None) -> Action | None:
+        assert self._gen is not None and self._last is not None
+        try:
+            action = next(self._gen) if percept is None else self._gen.send(percept)
+        except StopIteration as stop:
+            self.outcome = stop.value
+            return None
+        if action is Action.STOP:
+            # STOP ends the episode: finish the generator now so that outcome is ready.
+            try:
+                self._gen.send(self._last)
+            except StopIteration as stop:
+                self.outcome = stop.value
+        return action

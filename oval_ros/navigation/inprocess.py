@@ -1,0 +1,176 @@
+"""The whole OVAL core against the simulator in one process (benchmark harness).
+
+Per step: the agent's action → simulator step → observation → labeller detections →
+depth into the obstacle map → detections into memory → :class:`Percept` back to the agent
+(frontiers are extracted on demand by :class:`InProcessWorldView`, which gives the same
+list as extracting them every frame). The harness is also the evaluator: success and SPL
+come from :mod:`sim_bridge.ground_truth`, which the agent never sees. Deterministic for a
+seed: the labeller's and the agent's generators are seeded from it, rendering is
+bit-identical, and the memory is an in-memory store.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from oval_ros.actions import Action
+from oval_ros.mapping.frontiers import FrontierConfig
+from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
+from oval_ros.mapping.scoring import CooccurrenceTable
+from oval_ros.memory.store import MemoryConfig, MemoryStore
+from oval_ros.memory.synonyms import SynonymProvider
+from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent
+from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
+from oval_ros.navigation.percept import EpisodeOutcome, Percept
+from oval_ros.navigation.verification import VerificationResult
+from oval_ros.navigation.vision_endpoint import VisionEndpoint
+from oval_ros.navigation.world_view import InProcessWorldView
+from sim_bridge.ground_truth import is_success, shortest_path_length, spl
+from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load_vocabulary
+from sim_bridge.simulator import Observation, SimConfig, Simulator
+from sim_bridge.world import World
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """Everything the in-process system is built from (each part's own config)."""
+
+    sim: SimConfig = field(default_factory=SimConfig)
+    labeller: LabellerConfig = field(default_factory=LabellerConfig)
+    map: ObstacleMapConfig = field(default_factory=ObstacleMapConfig)
+    frontiers: FrontierConfig = field(default_factory=FrontierConfig)
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    lifelong: LifelongConfig = field(default_factory=LifelongConfig)
+    # Keep RGB frames in the percepts (only the vision endpoint reads them).
+    percept_rgb: bool = False
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One goal's episode as the evaluator sees it.
+
+    ``path_length`` is the simulator's travelled length p; ``shortest`` the geodesic l
+    from the start (inf when unreachable, then ``spl`` is 0); ``trajectory`` the robot's
+    (x, y) after every step, the start first.
+    """
+
+    goal: str
+    group: str
+    outcome: EpisodeOutcome
+    steps: int
+    path_length: float
+    trajectory: list[tuple[float, float]]
+    actions: list[Action]
+    success: bool
+    shortest: float
+    spl: float
+    verifications: list[VerificationResult]
+
+
+class InProcessSystem:
+    """Simulator + auto-labeller + obstacle map + memory + agent for one world.
+
+    ``seed`` seeds the labeller and, with the goal's index, each episode's agent.
+    """
+
+    def __init__(self, world: World, config: SystemConfig | None = None, seed: int = 0,
+                 endpoint: VisionEndpoint | None = None) -> None:
+        self.world = world
+        self.config = cfg = config or SystemConfig()
+        self.seed = seed
+        self.sim = Simulator(world, cfg.sim)
+        self.labeller = AutoLabeller(load_vocabulary(), cfg.labeller, seed)
+        self.instances = {o.instance_id: InstanceInfo(o.category, o.color_name)
+                          for o in world.objects}
+        self.omap = ObstacleMap(cfg.map)
+        self.memory = MemoryStore(cfg.memory)
+        self.view = InProcessWorldView(self.omap, self.memory, cfg.frontiers)
+        self.lifelong = LifelongState(cfg.lifelong, [self.omap.clear, self.memory.clear_scene])
+        self.synonyms = SynonymProvider()
+        self.table = CooccurrenceTable.load()
+        self.endpoint = endpoint
+        self.episodes = 0
+        self._stamp = 0.0
+
+    def close(self) -> None:
+        """Release the simulator and the memory."""
+        self.sim.close()
+        self.memory.close()
+
+    def __enter__(self) -> InProcessSystem:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def run_episode(
+        self,
+        goal: str,
+        group: str,
+        start: tuple[float, float, float] | None = None,
+        floor: int = 0,
+    ) -> EpisodeResult:
+        """Search for ``goal`` (a category name, also the open-vocabulary query). A new
+        ``group`` (or reset_between_goals) starts from scratch; ``start`` (x, y, yaw) is
+        required then, otherwise the robot goes on from where the last goal ended."""
+        fresh = self.lifelong.begin_goal(group)
+        if start is None:
+            if fresh and self.episodes == 0:
+                raise ValueError("the first goal needs a start pose")
+            pose = self.sim.pose
+            start = (pose.x, pose.y, pose.yaw)
+            floor = pose.floor
+        self.sim.reset(start[0], start[1], start[2], floor)
+        agent = OvalAgent(self.config.agent, self.view, self.lifelong,
+                          seed=self.seed * 100_003 + self.episodes, table=self.table,
+                          endpoint=self.endpoint)
+        self.episodes += 1
+        run = AgentRun(agent, goal, self.synonyms.expand(goal).synonyms)
+        trajectory = [(start[0], start[1])]
+        actions: list[Action] = []
+        action = run.start(self._sense(collided=False))
+        while action is not None:
+            actions.append(action)
+            if action is Action.STOP:
+                break
+            collided = self.sim.step(action).collided
+            pose = self.sim.pose
+            trajectory.append((pose.x, pose.y))
+            action = run.step(self._sense(collided))
+        assert run.outcome is not None
+        pose = self.sim.pose
+        stopped = run.outcome.stopped
+        success = stopped and is_success(self.world, goal, pose.floor, pose.x, pose.y)
+        shortest = shortest_path_length(self.world, floor, start[:2], goal)
+        score = spl(success, shortest, self.sim.path_length) if math.isfinite(shortest) else 0.0
+        return EpisodeResult(goal, group, run.outcome, run.outcome.steps, self.sim.path_length,
+                             trajectory, actions, success, shortest, score,
+                             list(agent.verifications))
+
+    def run_group(self, goals: Sequence[str], group: str, start: tuple[float, float, float],
+                  floor: int = 0) -> list[EpisodeResult]:
+        """Goals one after another in one group, each starting where the last ended."""
+        results = [self.run_episode(goals[0], group, start, floor)]
+        results += [self.run_episode(g, group) for g in goals[1:]]
+        return results
+
+    def _sense(self, collided: bool) -> Percept:
+        """Observe, label, update map and memory; the agent's percept of it."""
+        obs = self.sim.observe()
+        detections = self.labeller.label(obs.seg, obs.depth, self.instances)
+        self._integrate(obs)
+        self._stamp += 1.0
+        self.memory.insert_detections(obs.rgb, obs.depth, obs.intrinsics, obs.T_map_optical,
+                                      detections, self._stamp)
+        return Percept(
+            obs.pose.x, obs.pose.y, obs.pose.yaw, obs.pose.tilt, collided, tuple(detections),
+            obs.intrinsics.width, obs.intrinsics.height,
+            obs.rgb if self.config.percept_rgb else None,
+        )
+
+    def _integrate(self, obs: Observation) -> None:
+        self.omap.integrate(obs.depth, obs.intrinsics, obs.T_map_optical,
+                            self.world.floor_z(obs.pose.floor))

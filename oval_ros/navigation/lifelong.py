@@ -1,0 +1,54 @@
+"""State that carries over between goals (the paper's lifelong protocol, §IV-A).
+
+Inside one episode group (same scene, same floor) the map, the memory, the tried
+frontiers and the tried candidate ids persist, and the robot starts where the previous
+goal ended; a new group starts from scratch. ``reset_between_goals`` resets before every
+goal, the memory-less "VLFM-like" baseline. Map and memory are owned elsewhere (the
+harness, or the mapping and memory nodes), so they are reset through the callables given.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from oval_ros.mapping.frontiers import TriedFrontiers, TriedFrontiersConfig
+
+
+@dataclass(frozen=True)
+class LifelongConfig:
+    """``reset_between_goals``: forget everything before each goal (baseline)."""
+
+    reset_between_goals: bool = False
+    tried_frontiers: TriedFrontiersConfig = field(default_factory=TriedFrontiersConfig)
+
+
+class LifelongState:
+    """Tried frontiers and candidates of the current group, and the group's resets."""
+
+    def __init__(self, config: LifelongConfig | None = None,
+                 resetters: Sequence[Callable[[], object]] = ()) -> None:
+        self.config = config or LifelongConfig()
+        self.tried_frontiers = TriedFrontiers(self.config.tried_frontiers)
+        self.tried_candidates: set[int] = set()
+        self.group: str | None = None
+        self.goals_in_group = 0
+        self._resetters = list(resetters)
+
+    def begin_goal(self, group: str) -> bool:
+        """Start a goal of ``group``; returns whether everything was reset for it (a new
+        group, or ``reset_between_goals``)."""
+        fresh = group != self.group or self.config.reset_between_goals
+        if fresh:
+            self.reset()
+            self.group = group
+        self.goals_in_group += 1
+        return fresh
+
+    def reset(self) -> None:
+        """Forget the map, the memory and the tried sets."""
+        for reset in self._resetters:
+            reset()
+        self.tried_frontiers.clear()
+        self.tried_candidates.clear()
+        self.goals_in_group = 0

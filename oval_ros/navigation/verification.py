@@ -1,0 +1,134 @@
+"""Verification on arrival at a memory candidate (paper §III-D, Eq. 6).
+
+After a 360° turn the agent holds K views {V_k}. φ, the probability that the goal is in
+them, comes by default from the labeller's own detections over the K views (the paper asks
+GPT-4o; :mod:`oval_ros.navigation.vision_endpoint` is that optional backend):
+
+    w_i = score_i · min(1, area_i / (a_ref · W · H))     for each detection i whose label
+                                                          holds the goal or a synonym
+    φ   = 1 − Π_i (1 − w_i)                               (noisy-or over all K views)
+
+so one large confident box gives φ ≈ its score, a small or far box counts in proportion to
+its area, and repeated sightings add up. Labels and terms are normalised like memory
+labels and matched with the memory's word-boundary KMP ("cup" ≠ "cupboard").
+
+The decision is S = ω·φ + (1 − ω)·C_i ≥ threshold. Default threshold 0.4, our choice (the
+paper prints none and says its job is to filter out exceptionally low scores): the
+memory's C_i of a small object stays low whatever the view (C decays with 1 / box area, and
+a "cup" sighting does not refresh a "tea cup" entry), so a cup seen clearly in two or three
+of the 12 views (φ ≈ 0.9) with C_i ≈ 0 must pass, 0.5 · 0.9 = 0.45; an entry with no
+sighting at all (φ = 0) passes only with C_i ≥ 0.8.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from oval_ros.detections import Detection
+from oval_ros.memory.kmp import contains_words
+from oval_ros.memory.preprocess import normalise_label
+from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointConfig
+
+
+@dataclass(frozen=True)
+class VerificationConfig:
+    """ω (paper: 0.5), the stop threshold, the evidence's reference box area as a fraction
+    of the image, the number of views K (12 × 30° = 360°) and the optional endpoint."""
+
+    omega: float = 0.5
+    threshold: float = 0.4
+    area_ref_fraction: float = 0.003
+    views: int = 12
+    use_vision_endpoint: bool = False
+    endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
+
+
+@dataclass(frozen=True)
+class View:
+    """One of the K views: its detections and image size (and the frame for an endpoint)."""
+
+    detections: tuple[Detection, ...]
+    width: int
+    height: int
+
+
+@dataclass(frozen=True)
+class VerificationResult:
+    """φ, its source ("detections" or "endpoint"), S, the decision, and a note on why the
+    endpoint was not used when it was asked for."""
+
+    phi: float
+    source: str
+    score: float
+    passed: bool
+    note: str = ""
+
+
+def goal_terms(goal: str, synonyms: Sequence[str]) -> list[str]:
+    """The goal and its synonyms, normalised like labels, de-duplicated, empties dropped."""
+    terms: list[str] = []
+    for t in (normalise_label(s) for s in [goal, *synonyms]):
+        if t and t not in terms:
+            terms.append(t)
+    return terms
+
+
+def label_matches(label: str, terms: Sequence[str]) -> bool:
+    """Whether a detection label holds any normalised term on word boundaries."""
+    norm = normalise_label(label)
+    return any(contains_words(norm, t) for t in terms)
+
+
+def detection_weight(det: Detection, width: int, height: int, area_ref_fraction: float
+                     ) -> float:
+    """w_i = score_i · min(1, area_i / A_ref), A_ref = area_ref_fraction · W · H (px²)."""
+    a_ref = area_ref_fraction * width * height
+    return max(0.0, min(1.0, det.score)) * min(1.0, det.area / a_ref)
+
+
+def detection_evidence(views: Sequence[View], terms: Sequence[str], area_ref_fraction: float
+                       ) -> float:
+    """φ({V_k}) from detections: 1 − Π_i (1 − w_i) over the goal's boxes in all views."""
+    miss = 1.0
+    for view in views:
+        for det in view.detections:
+            if label_matches(det.label, terms):
+                miss *= 1.0 - detection_weight(det, view.width, view.height, area_ref_fraction)
+    return 1.0 - miss
+
+
+def verification_score(phi: float, confidence: float, omega: float) -> float:
+    """S = ω · φ({V_k}) + (1 − ω) · C_i (paper Eq. 6)."""
+    return omega * phi + (1.0 - omega) * confidence
+
+
+def verify(
+    views: Sequence[View],
+    goal: str,
+    synonyms: Sequence[str],
+    confidence: float,
+    config: VerificationConfig,
+    endpoint: VisionEndpoint | None = None,
+    images: Sequence[NDArray[np.uint8]] = (),
+) -> VerificationResult:
+    """φ from the endpoint when configured and it answers, else from the detections; then
+    S and the decision S ≥ threshold. ``images`` are the views' RGB frames (endpoint only)."""
+    terms = goal_terms(goal, synonyms)
+    phi: float | None = None
+    source, note = "detections", ""
+    if config.use_vision_endpoint:
+        if endpoint is None:
+            note = "vision endpoint requested but none given"
+        else:
+            answer = endpoint.probability(images, goal, synonyms)
+            phi, note = answer.probability, answer.error
+            if phi is not None:
+                source = "endpoint"
+    if phi is None:
+        phi = detection_evidence(views, terms, config.area_ref_fraction)
+    score = verification_score(phi, confidence, config.omega)
+    return VerificationResult(phi, source, score, score >= config.threshold, note)

@@ -1,0 +1,102 @@
+"""What the agent reads about the world, as a protocol, and its in-process implementation.
+
+The agent sees the world only through :class:`WorldView`. Everything in it must be
+computable from what crosses the ROS graph, so that the navigation node can implement the
+same protocol from mirrored topics: the map as ``ObstacleMap.from_occupancy`` of an
+OccupancyGrid (frontiers are re-extracted from it with :func:`frontiers_of`), memory
+entries as (id, label, position, confidence). ``obstacle_map().version`` must change
+whenever the map's content does (the path follower rechecks its path then).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+from oval_ros.mapping.frontiers import Frontier, FrontierConfig, extract_frontiers
+from oval_ros.mapping.obstacle_map import ObstacleMap
+from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.store import MemoryStore
+from oval_ros.navigation.percept import Candidate
+
+RememberedObject = tuple[tuple[float, float], str]
+
+
+class WorldView(Protocol):
+    """The agent's read access to map and memory, plus removing a rejected entry."""
+
+    def obstacle_map(self) -> ObstacleMap:
+        """The current obstacle map (read-only for the agent)."""
+        ...
+
+    def frontiers(self, robot_xy: tuple[float, float]) -> list[Frontier]:
+        """Current frontier waypoints reachable from ``robot_xy``."""
+        ...
+
+    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
+        """Entries whose label holds a term (goal first, then synonyms) on word boundaries."""
+        ...
+
+    def remembered_objects(self) -> list[RememberedObject]:
+        """Every entry's ((x, y), label), for the semantic frontier term o_s."""
+        ...
+
+    def remove_entry(self, entry_id: int) -> bool:
+        """Forget an entry that failed verification; False when it is unknown."""
+        ...
+
+
+def frontiers_of(omap: ObstacleMap, robot_xy: tuple[float, float],
+                 config: FrontierConfig) -> list[Frontier]:
+    """Frontiers of a map at a pose: the one extraction both implementations use."""
+    return extract_frontiers(omap, robot_xy, config)
+
+
+def candidate_of(entry: MemoryEntry) -> Candidate:
+    """A memory entry as the agent sees it."""
+    p = entry.position
+    return Candidate(entry.id, entry.label, (float(p[0]), float(p[1]), float(p[2])),
+                     float(entry.confidence))
+
+
+class InProcessWorldView:
+    """:class:`WorldView` over a live ObstacleMap and MemoryStore (benchmark harness).
+
+    Frontiers are extracted on demand and cached per (map version, robot position), which
+    gives the same list as extracting them after every frame.
+    """
+
+    def __init__(self, omap: ObstacleMap, memory: MemoryStore,
+                 frontier_config: FrontierConfig | None = None) -> None:
+        self.omap = omap
+        self.memory = memory
+        self.frontier_config = frontier_config or FrontierConfig()
+        self._frontier_cache: tuple[int, tuple[float, float], list[Frontier]] | None = None
+
+    def obstacle_map(self) -> ObstacleMap:
+        """The live map."""
+        return self.omap
+
+    def frontiers(self, robot_xy: tuple[float, float]) -> list[Frontier]:
+        """Frontiers extracted from the live map (cached while nothing changed)."""
+        key = (self.omap.version, (float(robot_xy[0]), float(robot_xy[1])))
+        if self._frontier_cache is None or self._frontier_cache[:2] != key:
+            found = frontiers_of(self.omap, key[1], self.frontier_config)
+            self._frontier_cache = (key[0], key[1], found)
+        return list(self._frontier_cache[2])
+
+    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
+        """The memory's word-boundary query for the goal (first term) and its synonyms."""
+        if not terms:
+            return []
+        result = self.memory.query(terms[0], terms[1:])
+        return [candidate_of(e) for e in sorted(result.entries, key=lambda e: e.id)]
+
+    def remembered_objects(self) -> list[RememberedObject]:
+        """((x, y), label) of every entry, by id."""
+        return [((float(e.position[0]), float(e.position[1])), e.label)
+                for e in self.memory.entries()]
+
+    def remove_entry(self, entry_id: int) -> bool:
+        """Remove from the memory store."""
+        return self.memory.remove(entry_id)

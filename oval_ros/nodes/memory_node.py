@@ -1,0 +1,272 @@
+"""``memory`` node: the open-semantic object memory as a ROS service provider.
+
+Detections + colour + depth + camera_info + camera pose with one stamp form a frame; each
+frame's detections are inserted or merged, committed to SQLite, and the whole memory is
+published (latched) with that frame's stamp, so a consumer knows which frame it reflects.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from oval_interfaces.msg import Detections, MemoryEntryArray
+from oval_interfaces.srv import MemoryStore as MemoryStoreSrv
+from oval_interfaces.srv import QueryMemory, RemoveMemoryEntry
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from oval_ros import qos
+from oval_ros.memory.descriptors import DescriptorConfig
+from oval_ros.memory.entry import EntryConfig
+from oval_ros.memory.features import FeatureConfig
+from oval_ros.memory.matching import MatchConfig
+from oval_ros.memory.preprocess import LabelConfig
+from oval_ros.memory.store import MemoryConfig, MemoryStore
+from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
+from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.ros_convert import (
+    ConversionError,
+    camera_info_to_intrinsics,
+    depth_to_metres,
+    entry_to_msg,
+    image_to_numpy,
+    msg_to_detections,
+    pose_to_matrix,
+    stamp_to_ns,
+    stamp_to_seconds,
+)
+from oval_ros.sync import StampSynchronizer
+
+STREAMS = ("detections", "rgb", "depth", "info", "pose")
+
+
+def default_db_path() -> Path:
+    """``$ROS_HOME/oval/memory.sqlite`` (ROS_HOME defaults to ~/.ros, as ROS does)."""
+    ros_home = os.environ.get("ROS_HOME") or str(Path("~/.ros").expanduser())
+    return Path(ros_home) / "oval" / "memory.sqlite"
+
+
+class MemoryNode(Node):
+    """Thin adapter around :class:`oval_ros.memory.store.MemoryStore`."""
+
+    def __init__(self) -> None:
+        super().__init__("memory")
+        bins = declare(self, "histogram_bins", [8, 8, 4], "HSV histogram bins (h, s, v)",
+                       read_only=True)
+        if len(bins) != 3 or min(bins) < 1:
+            raise ValueError("histogram_bins needs three positive integers")
+        self._bins = (int(bins[0]), int(bins[1]), int(bins[2]))
+        config = MemoryConfig(
+            labels=LabelConfig(max_length=declare(
+                self, "max_label_length", 64, "longer labels are refused", 1, 1024)),
+            descriptors=DescriptorConfig(
+                sigma=declare(self, "sigma", 10.0, "confidence C = exp(-sigma |p-p_c| D / A_b)"
+                              " (1/(px m) scaled)", 0.0, 1000.0), hist_bins=self._bins),
+            match=MatchConfig(
+                lambda_h=declare(self, "lambda_h", 0.5, "weight of scene similarity", 0.0, 1.0),
+                lambda_x=declare(self, "lambda_x", 0.5, "weight of the distance term", 0.0, 1.0),
+                k=declare(self, "k", 8.0, "sigmoid slope of the distance term (1/m)", 0.0,
+                          100.0),
+                tau_l=declare(self, "tau_l", 0.2, "below: a new instance", 0.0, 1.0),
+                tau_u=declare(self, "tau_u", 0.8, "above: the same instance", 0.0, 1.0),
+                tau_m=declare(self, "tau_m", 20, "feature matches for the same instance", 0,
+                              10000)),
+            entry=EntryConfig(
+                buffer_size=declare(self, "buffer_size", 5, "image crops kept per entry (N)",
+                                    1, 100),
+                crop_max_side=declare(self, "crop_max_side", 128, "crop size (px)", 16, 1024)),
+            features=FeatureConfig(method=declare(
+                self, "feature_method", "sift", "local features: sift or orb")),
+            use_feature_matching=declare(self, "use_feature_matching", True,
+                                         "match crops in the ambiguous band"),
+        )
+        db_param = declare(self, "db_path", "", "SQLite file ('' = $ROS_HOME/oval/memory."
+                           "sqlite)", read_only=True)
+        db_path = Path(db_param) if db_param else default_db_path()
+        db_path.parent.mkdir(parents=True, exist_ok=True)
+        scene = declare(self, "scene_key", "default", "scene/floor group loaded at start-up")
+        self.store = MemoryStore(config, db_path, scene)
+        self.synonyms = SynonymProvider(extra_layers=self._synonym_layers())
+        self._map_frame = declare(self, "map_frame", "map", "frame of entry positions")
+        sensor_qos = qos.sensor_subscription(declare(
+            self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
+            "runs) instead of best effort (REP 2003)", read_only=True))
+        self.drops = DropCounter(self)
+        self._sync = StampSynchronizer(STREAMS)
+        self._last_stamp = self.get_clock().now().to_msg()
+
+        self._pub_entries = self.create_publisher(MemoryEntryArray, "memory/entries",
+                                                  qos.LATCHED)
+        self._pub_markers = self.create_publisher(MarkerArray, "memory/markers", qos.LATCHED)
+        topics: dict[str, tuple[type, str]] = {
+            "detections": (Detections, "detections"),
+            "rgb": (Image, "camera/color/image_raw"),
+            "depth": (Image, "camera/depth/image_raw"),
+            "info": (CameraInfo, "camera/camera_info"),
+            "pose": (PoseStamped, "camera/pose"),
+        }
+        for stream, (cls, topic) in topics.items():
+            self.create_subscription(cls, topic, self._collector(stream), sensor_qos)
+        self.create_service(QueryMemory, "memory/query", self._on_query)
+        self.create_service(RemoveMemoryEntry, "memory/remove", self._on_remove)
+        self.create_service(MemoryStoreSrv, "memory/save", self._on_save)
+        self.create_service(MemoryStoreSrv, "memory/load", self._on_load)
+        self.create_service(MemoryStoreSrv, "memory/clear", self._on_clear)
+        self._publish()
+        self.get_logger().info(
+            f"memory ready: {len(self.store.entries())} entries of scene {scene!r} in {db_path}")
+
+    def _synonym_layers(self) -> list[SynonymLayer]:
+        layers: list[SynonymLayer] = []
+        if declare(self, "use_wordnet", False, "add WordNet synonyms when the lexicon does "
+                   "not know a goal (needs nltk + Debian wordnet-base)", read_only=True):
+            wn_dir = declare(self, "wordnet_dir", "", "prepared WordNet directory ('' = "
+                             "$NLTK_DATA/corpora/wordnet)", read_only=True)
+            layers.append(WordNetLayer(Path(wn_dir) if wn_dir else None))
+        base_url = declare(self, "llm_base_url", "", "OpenAI-compatible endpoint for synonyms "
+                           "('' = env OVAL_LLM_BASE_URL, or off)", read_only=True)
+        model = declare(self, "llm_model", "", "model name ('' = env OVAL_LLM_MODEL)",
+                        read_only=True)
+        timeout = declare(self, "llm_timeout", 5.0, "endpoint timeout (s)", 0.1, 120.0,
+                          read_only=True)
+        if base_url or os.environ.get("OVAL_LLM_BASE_URL"):
+            # The key comes from the environment only (OVAL_LLM_API_KEY): never a parameter.
+            layers.append(ChatEndpointLayer(base_url or None, model or None, None, timeout))
+        return layers
+
+    # -- frames -----------------------------------------------------------------------
+    def _collector(self, stream: str) -> Any:
+        def collect(msg: Any) -> None:
+            frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg)
+            if frame is not None:
+                self._on_frame(frame)
+        return collect
+
+    def _on_frame(self, frame: dict[str, Any]) -> None:
+        try:
+            rgb = image_to_numpy(frame["rgb"], ("rgb8",)).astype(np.uint8, copy=False)
+            depth = depth_to_metres(frame["depth"])
+            intrinsics = camera_info_to_intrinsics(frame["info"])
+            t_map_optical = pose_to_matrix(frame["pose"].pose)
+            detections = msg_to_detections(frame["detections"])
+        except ConversionError as err:
+            self.drops.drop("malformed", str(err))
+            return
+        before = sum(self.store.dropped.values())
+        stamp = frame["detections"].header.stamp
+        try:
+            self.store.insert_detections(rgb, depth, intrinsics, t_map_optical, detections,
+                                         stamp_to_seconds(stamp))
+        except ValueError as err:
+            self.drops.drop("rejected_frame", str(err))
+            return
+        if sum(self.store.dropped.values()) > before:
+            self.drops.drop("detections", f"by reason so far: {dict(self.store.dropped)}")
+        self._last_stamp = stamp
+        self._publish()
+
+    # -- output -----------------------------------------------------------------------
+    def _publish(self) -> None:
+        header = Header(stamp=self._last_stamp, frame_id=self._map_frame)
+        entries = self.store.entries()
+        self._pub_entries.publish(MemoryEntryArray(
+            header=header, entries=[entry_to_msg(e, self._bins) for e in entries]))
+        markers = MarkerArray(markers=[Marker(header=header, ns="memory",
+                                              action=Marker.DELETEALL)])
+        for e in entries:
+            c = float(e.confidence)
+            colour = ColorRGBA(r=1.0 - c, g=c, b=0.2, a=0.9)
+            for kind, offset in ((Marker.SPHERE, 0.0), (Marker.TEXT_VIEW_FACING, 0.25)):
+                m = Marker(header=header, ns="memory", id=2 * e.id + (kind != Marker.SPHERE),
+                           type=kind, action=Marker.ADD, color=colour)
+                m.pose.position.x, m.pose.position.y = float(e.position[0]), float(e.position[1])
+                m.pose.position.z = float(e.position[2]) + offset
+                m.pose.orientation.w = 1.0
+                m.scale.x = m.scale.y = m.scale.z = 0.15
+                m.text = f"{e.label} ({c:.2f})" if kind == Marker.TEXT_VIEW_FACING else ""
+                markers.markers.append(m)
+        self._pub_markers.publish(markers)
+
+    # -- services ---------------------------------------------------------------------
+    def _on_query(
+        self, request: QueryMemory.Request, response: QueryMemory.Response
+    ) -> QueryMemory.Response:
+        expansion = self.synonyms.expand(request.goal)
+        synonyms = [*expansion.synonyms, *request.synonyms]
+        position = (
+            (request.position.x, request.position.y, request.position.z)
+            if request.use_position else None
+        )
+        result = self.store.query(request.goal, synonyms, position)
+        if not result.terms:
+            response.success = False
+            response.message = f"refused: {result.rejected or 'empty goal'}"
+            return response
+        response.success = True
+        response.terms = list(result.terms)
+        response.synonym_sources = [*expansion.layers, *(
+            f"{layer} skipped: {why}" for layer, why in expansion.skipped.items())]
+        if request.synonyms:
+            response.synonym_sources.append("request")
+        response.entries = [entry_to_msg(e, self._bins) for e in result.entries]
+        response.message = f"{len(result.entries)} entries for {len(result.terms)} terms"
+        return response
+
+    def _on_remove(
+        self, request: RemoveMemoryEntry.Request, response: RemoveMemoryEntry.Response
+    ) -> RemoveMemoryEntry.Response:
+        response.success = self.store.remove(int(request.id))
+        response.message = "removed" if response.success else f"no entry {request.id}"
+        if response.success:
+            self._publish()
+        return response
+
+    def _on_save(self, request: MemoryStoreSrv.Request,
+                 response: MemoryStoreSrv.Response) -> MemoryStoreSrv.Response:
+        # Every change is already committed; save is the explicit checkpoint of the current
+        # scene. Another key is a different memory: load it first (it starts empty).
+        key = request.scene_key or self.store.scene_key
+        if key != self.store.scene_key:
+            response.success = False
+            response.message = (f"scene {key!r} is not the current one "
+                                f"({self.store.scene_key!r}); call memory/load first")
+            return response
+        self.store.save_scene()
+        response.success, response.entry_count = True, len(self.store.entries())
+        response.message = f"saved {response.entry_count} entries of scene {key!r}"
+        return response
+
+    def _on_load(self, request: MemoryStoreSrv.Request,
+                 response: MemoryStoreSrv.Response) -> MemoryStoreSrv.Response:
+        key = request.scene_key or self.store.scene_key
+        response.entry_count = self.store.load_scene(key)
+        response.success = True
+        response.message = f"loaded scene {key!r}: {response.entry_count} entries"
+        self._sync.reset()
+        self._publish()
+        return response
+
+    def _on_clear(self, request: MemoryStoreSrv.Request,
+                  response: MemoryStoreSrv.Response) -> MemoryStoreSrv.Response:
+        key = request.scene_key or self.store.scene_key
+        response.entry_count = self.store.clear_scene(key)
+        response.success = True
+        response.message = f"cleared scene {key!r}: {response.entry_count} entries removed"
+        self._publish()
+        return response
+
+    def destroy_node(self) -> None:
+        """Close the database before the node goes."""
+        self.store.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point of ``ros2 run oval_ros memory``."""
+    run_node(MemoryNode, args)

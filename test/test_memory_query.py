@@ -1,0 +1,134 @@
+"""KMP, word-boundary search and the ranked memory query (no ROS)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.kmp import contains_words, kmp_contains, kmp_find_all, prefix_function
+from oval_ros.memory.preprocess import LabelPreprocessor
+from oval_ros.memory.query import LabelIndex, query, rank_entries
+from oval_ros.memory.synonyms import SynonymProvider
+
+
+def test_prefix_function_hand_computed() -> None:
+    assert prefix_function("abacaba") == [0, 0, 1, 0, 1, 2, 3]
+    assert prefix_function("aabaaab") == [0, 1, 0, 1, 2, 2, 3]
+    assert prefix_function("aaaa") == [0, 1, 2, 3]
+    assert prefix_function("") == []
+
+
+def test_kmp_agrees_with_python_on_random_strings() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(3000):
+        alphabet = "ab" if trial % 2 else "abc "
+        text = "".join(rng.choice(list(alphabet), size=int(rng.integers(0, 30))))
+        pattern = "".join(rng.choice(list(alphabet), size=int(rng.integers(1, 5))))
+        expected = [i for i in range(len(text)) if text.startswith(pattern, i)]
+        assert list(kmp_find_all(text, pattern)) == expected, (text, pattern)
+        assert kmp_contains(text, pattern) == (pattern in text)
+
+
+def test_kmp_refuses_empty_pattern() -> None:
+    with pytest.raises(ValueError):
+        list(kmp_find_all("abc", ""))
+    assert kmp_contains("abc", "")
+
+
+@pytest.mark.parametrize(
+    ("text", "pattern", "expected"),
+    [
+        ("green desk", "desk", True),
+        ("desk lamp", "desk", True),
+        ("cupboard", "cup", False),
+        ("tvstand", "tv", False),
+        ("flat screen tv", "tv", True),
+        ("small coffee table", "coffee table", True),
+        ("coffee table", "table", True),
+        ("coffee table", "ee t", False),
+        ("teacup cup", "cup", True),  # the second occurrence is on boundaries
+        ("desk", "green desk", False),
+    ],
+)
+def test_contains_words(text: str, pattern: str, expected: bool) -> None:
+    assert contains_words(text, pattern) is expected
+
+
+def make(entry_id: int, label: str, conf: float = 0.5, x: float = 0.0) -> MemoryEntry:
+    return MemoryEntry(id=entry_id, label=label, position=np.array([x, 0.0, 0.0]),
+                       histogram=np.zeros(4, np.float32), confidence=conf)
+
+
+@pytest.fixture(scope="module")
+def pre() -> LabelPreprocessor:
+    return LabelPreprocessor()
+
+
+@pytest.fixture
+def memory() -> tuple[LabelIndex, dict[int, MemoryEntry]]:
+    labels = ["green desk", "cupboard", "tvstand", "flat screen tv", "couch", "coffee mug",
+              "cup", "desk", "tv stand"]
+    entries = {i: make(i, lab, conf=0.1 * i) for i, lab in enumerate(labels, start=1)}
+    index = LabelIndex()
+    for e in entries.values():
+        index.add(e.id, e.label)
+    return index, entries
+
+
+def labels_of(result_entries: list[MemoryEntry]) -> list[str]:
+    return [e.label for e in result_entries]
+
+
+def test_query_on_word_boundaries(
+    memory: tuple[LabelIndex, dict[int, MemoryEntry]], pre: LabelPreprocessor
+) -> None:
+    index, entries = memory
+    assert labels_of(query("desk", [], index, entries, pre).entries) == ["desk", "green desk"]
+    assert labels_of(query("Cups", [], index, entries, pre).entries) == ["cup"]
+    assert labels_of(query("TV", [], index, entries, pre).entries) == [
+        "tv stand", "flat screen tv"]
+
+
+def test_query_with_lexicon_synonyms(
+    memory: tuple[LabelIndex, dict[int, MemoryEntry]], pre: LabelPreprocessor
+) -> None:
+    index, entries = memory
+    provider = SynonymProvider()
+    sofa = provider.expand("sofa")
+    result = query("sofa", sofa.synonyms, index, entries, pre)
+    assert labels_of(result.entries) == ["couch"]
+    cup = provider.expand("cup")
+    result = query("cup", cup.synonyms, index, entries, pre)
+    assert labels_of(result.entries) == ["cup", "coffee mug"]  # not "cupboard"
+    assert result.terms[0] == "cup" and "mug" in result.terms
+
+
+def test_query_refuses_junk_and_invalid_terms(
+    memory: tuple[LabelIndex, dict[int, MemoryEntry]], pre: LabelPreprocessor
+) -> None:
+    index, entries = memory
+    result = query("wall", ["", "desk"], index, entries, pre)
+    assert result.terms == ("desk",)
+    assert set(result.rejected) == {"wall", ""}
+    assert result.rejected["wall"].startswith("label_junk")
+    assert labels_of(result.entries) == ["desk", "green desk"]
+
+
+def test_rank_by_confidence_then_distance() -> None:
+    a, b, c = make(1, "cup", 0.5, 4.0), make(2, "cup", 0.5, 1.0), make(3, "cup", 0.9, 9.0)
+    assert [e.id for e in rank_entries([a, b, c], position=(0.0, 0.0))] == [3, 2, 1]
+    assert [e.id for e in rank_entries([a, b, c], position=(5.0, 0.0, 0.0))] == [3, 1, 2]
+    assert [e.id for e in rank_entries([b, a, c])] == [3, 1, 2]  # ties by id
+
+
+def test_index_remove_forgets_labels() -> None:
+    index = LabelIndex()
+    index.add(1, "green desk")
+    index.add(2, "green desk")
+    assert index.matching_ids("desk") == {1, 2}
+    index.remove(1, "green desk")
+    assert index.matching_ids("desk") == {2}
+    index.remove(2, "green desk")
+    assert index.matching_ids("desk") == set()
+    assert index.ids_by_label == {} and index.labels_by_word == {}

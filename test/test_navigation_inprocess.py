@@ -1,0 +1,123 @@
+"""The whole navigation core against the simulator, in process (small world, 160 x 120)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from oval_ros.detections import Detection
+from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
+from oval_ros.memory.store import MemoryStore
+from oval_ros.navigation.agent import AgentConfig
+from oval_ros.navigation.inprocess import InProcessSystem, SystemConfig
+from oval_ros.navigation.lifelong import LifelongConfig
+from oval_ros.navigation.percept import EndReason, TargetKind
+from sim_bridge.ground_truth import is_success
+from sim_bridge.simulator import SimConfig
+from sim_bridge.world import small_world
+
+SIM = SimConfig(width=160, height=120)
+CFG = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=300))
+WORLD = small_world()
+KITCHEN = (1.0, 1.0, 0.0)  # the potted plant (living room corner) is hidden from here
+LIVING = (4.5, 1.0, math.pi)
+
+
+def plant_entry(memory: MemoryStore, label: str, robot: tuple[float, float, float],
+                depth_m: float, box: tuple[int, int, int, int]) -> int:
+    """Insert one detection seen from ``robot`` on a flat synthetic depth frame."""
+    k = CameraIntrinsics.from_hfov(SIM.width, SIM.height, math.radians(SIM.hfov_deg))
+    depth = np.full((SIM.height, SIM.width), depth_m, np.float32)
+    rgb = np.zeros((SIM.height, SIM.width, 3), np.uint8)
+    t = camera_pose_matrix(robot[0], robot[1], robot[2], SIM.camera_height, 0.0)
+    out = memory.insert_detections(rgb, depth, k, t, [Detection(label, 0.8, box)], 0.0)
+    assert out[0].entry_id is not None
+    return out[0].entry_id
+
+
+def test_visible_object_is_found_from_memory_after_the_look_around() -> None:
+    with InProcessSystem(WORLD, CFG, seed=3) as system:
+        r = system.run_episode("fridge", "g", LIVING)
+    assert r.success and r.outcome.stopped and r.outcome.reason is EndReason.VERIFIED
+    assert r.outcome.frontiers_tried == 0 and r.outcome.candidates_tried == 0
+    target = r.outcome.final_target
+    assert target is not None and target.kind is TargetKind.CANDIDATE
+    assert target.score is not None and target.score >= CFG.agent.verification.threshold
+    assert r.steps == len(r.actions) < 80
+    assert r.trajectory[0] == LIVING[:2] and len(r.trajectory) == r.steps  # STOP: no move
+    assert 0.0 < r.spl <= 1.0 and r.path_length >= r.shortest - 0.5
+
+
+def test_object_in_another_room_is_found_through_a_frontier() -> None:
+    with InProcessSystem(WORLD, CFG, seed=3) as system:
+        r = system.run_episode("potted plant", "g", KITCHEN)
+    assert r.success and r.outcome.frontiers_tried >= 1 and not r.outcome.memory_used
+    x, y = r.trajectory[-1]
+    assert WORLD.room_at(x, y, 0).room_type == "living_room"  # type: ignore[union-attr]
+
+
+def test_fake_entry_fails_verification_and_is_removed() -> None:
+    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=60))
+    with InProcessSystem(WORLD, cfg, seed=3) as system:
+        system.lifelong.begin_goal("g")
+        # A toilet "seen" 1.2 m ahead, off-centre: there is no toilet in this flat.
+        fake = plant_entry(system.memory, "toilet", KITCHEN, 1.2, (100, 50, 120, 70))
+        confidence = system.memory.get(fake).confidence  # type: ignore[union-attr]
+        assert 0.0 < confidence < 0.8  # S = 0.5 C < 0.4 without a sighting
+        r = system.run_episode("toilet", "g", KITCHEN)
+        assert system.memory.get(fake) is None
+        assert fake in system.lifelong.tried_candidates
+    assert not r.outcome.stopped and not r.success
+    assert r.outcome.candidates_tried == 1
+    check = r.verifications[0]
+    assert check.phi == 0.0 and check.score == pytest.approx(0.5 * confidence)
+    assert not check.passed
+
+
+def test_second_goal_seen_while_searching_the_first_is_faster_from_memory() -> None:
+    with InProcessSystem(WORLD, CFG, seed=3) as system:
+        first, second = system.run_group(["fridge", "potted plant"], "g", LIVING)
+        pose = system.sim.pose
+    assert first.success and second.success and second.outcome.memory_used
+    assert second.outcome.frontiers_tried == 0
+    with InProcessSystem(WORLD, CFG, seed=3) as system:
+        fresh = system.run_episode("potted plant", "h", (pose.x, pose.y, pose.yaw))
+    assert fresh.trajectory[0] == second.trajectory[0]
+    assert fresh.success and not fresh.outcome.memory_used
+    assert second.steps < fresh.steps
+
+
+def test_same_seed_gives_identical_actions() -> None:
+    runs = []
+    for _ in range(2):
+        with InProcessSystem(WORLD, CFG, seed=5) as system:
+            runs.append(system.run_group(["potted plant", "cup"], "g", KITCHEN))
+    for a, b in zip(*runs, strict=True):
+        assert a.actions == b.actions and a.trajectory == b.trajectory
+        assert a.outcome == b.outcome
+    assert len(runs[0][0].actions) > 20
+
+
+def test_reset_between_goals_empties_memory_and_map() -> None:
+    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=300),
+                       lifelong=LifelongConfig(reset_between_goals=True))
+    with InProcessSystem(WORLD, cfg, seed=3) as system:
+        first = system.run_episode("fridge", "g", LIVING)
+        assert first.success and system.memory.entries()
+        assert system.omap.explored.any()
+        system.lifelong.tried_candidates.add(99)
+        assert system.lifelong.begin_goal("g")  # same group, yet a reset
+        assert system.memory.entries() == [] and not system.omap.explored.any()
+        assert not system.lifelong.tried_candidates and len(system.lifelong.tried_frontiers) == 0
+        second = system.run_episode("potted plant", "g")
+    assert not second.outcome.memory_used
+
+
+def test_stop_position_is_judged_by_ground_truth() -> None:
+    with InProcessSystem(WORLD, CFG, seed=3) as system:
+        r = system.run_episode("sofa", "g", KITCHEN)
+        pose = system.sim.pose
+    assert r.success == is_success(WORLD, "sofa", 0, pose.x, pose.y)
+    assert r.success

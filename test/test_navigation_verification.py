@@ -1,0 +1,74 @@
+"""Verification φ and S (paper Eq. 6) against hand-computed numbers."""
+
+from __future__ import annotations
+
+import pytest
+
+from oval_ros.detections import Detection
+from oval_ros.navigation.verification import (
+    VerificationConfig,
+    View,
+    detection_evidence,
+    detection_weight,
+    goal_terms,
+    label_matches,
+    verification_score,
+    verify,
+)
+
+# 100 x 100 px views, area_ref_fraction 0.003 -> A_ref = 30 px².
+CFG = VerificationConfig()
+
+
+def test_goal_terms_are_normalised_and_deduplicated() -> None:
+    assert goal_terms("Cups", ["mug", "cup", "Coffee-Mug", ""]) == ["cup", "mug", "coffee mug"]
+
+
+def test_label_matching_is_word_boundary_kmp() -> None:
+    terms = goal_terms("cup", ["mug"])
+    assert label_matches("red cups", terms)
+    assert label_matches("Coffee MUG", terms)
+    assert not label_matches("cupboard", terms)
+    assert not label_matches("teacup", terms)
+
+
+def test_weight_scales_with_box_area_up_to_reference() -> None:
+    big = Detection("cup", 0.8, (0, 0, 10, 10))  # 100 px² >= 30 px²: w = score
+    small = Detection("cup", 0.6, (0, 0, 3, 5))  # 15 px² = A_ref / 2
+    assert detection_weight(big, 100, 100, CFG.area_ref_fraction) == pytest.approx(0.8)
+    assert detection_weight(small, 100, 100, CFG.area_ref_fraction) == pytest.approx(0.3)
+
+
+def test_phi_is_noisy_or_over_matching_boxes_of_all_views() -> None:
+    views = [
+        View((Detection("cup", 0.8, (0, 0, 10, 10)), Detection("cupboard", 0.9, (0, 0, 50, 50))),
+             100, 100),
+        View((), 100, 100),
+        View((Detection("white mug", 0.5, (10, 10, 13, 15)),), 100, 100),  # w = 0.25
+    ]
+    phi = detection_evidence(views, goal_terms("cup", ["mug"]), CFG.area_ref_fraction)
+    assert phi == pytest.approx(1.0 - (1.0 - 0.8) * (1.0 - 0.25))  # 0.85
+
+
+def test_phi_is_zero_without_a_matching_box() -> None:
+    views = [View((Detection("sofa", 0.9, (0, 0, 40, 40)),), 100, 100)] * 12
+    assert detection_evidence(views, ["cup"], CFG.area_ref_fraction) == 0.0
+
+
+def test_score_and_decision() -> None:
+    assert verification_score(0.85, 0.3, 0.5) == pytest.approx(0.575)
+    assert verification_score(1.0, 0.0, 0.25) == pytest.approx(0.25)
+    seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
+    ok = verify(seen, "cup", [], 0.0, CFG)  # S = 0.5 * 0.9 = 0.45 >= 0.4
+    assert ok.passed and ok.source == "detections" and ok.score == pytest.approx(0.45)
+    # With no sighting the memory's confidence alone passes only from C = 0.8 up.
+    assert not verify([View((), 100, 100)], "cup", [], 0.79, CFG).passed
+    assert verify([View((), 100, 100)], "cup", [], 0.8, CFG).passed
+
+
+def test_endpoint_requested_without_one_falls_back_with_a_note() -> None:
+    cfg = VerificationConfig(use_vision_endpoint=True)
+    seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
+    result = verify(seen, "cup", [], 0.5, cfg, endpoint=None)
+    assert result.source == "detections" and result.phi == pytest.approx(0.9)
+    assert "none given" in result.note
