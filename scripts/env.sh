@@ -9,4 +9,5 @@ export ROS_LOG_DIR="${ROS_LOG_DIR:-$_oval_root/.ros_log}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export AMENT_PREFIX_PATH="$OVAL_VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export PATH="$OVAL_VENV/bin:$PATH"
+export NLTK_DATA="${NLTK_DATA:-$OVAL_VENV/share/nltk_data}"
 unset _oval_root

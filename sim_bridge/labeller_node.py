@@ -41,13 +41,16 @@ class AutoLabellerNode(Node):
         self.labeller = AutoLabeller(
             load_vocabulary(vocab_file or None), LabellerConfig(noise_scale=noise), self._seed)
         self._instances: dict[int, InstanceInfo] = {}
+        sensor_qos = qos.sensor_subscription(declare(
+            self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
+            "runs) instead of best effort (REP 2003)", read_only=True))
         self._sync = StampSynchronizer(("seg", "depth"))
         self.drops = DropCounter(self)
         self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
         self.create_subscription(Image, "camera/segmentation/image_raw",
-                                 lambda m: self._on_image("seg", m), qos.SENSOR_SUB)
+                                 lambda m: self._on_image("seg", m), sensor_qos)
         self.create_subscription(Image, "camera/depth/image_raw",
-                                 lambda m: self._on_image("depth", m), qos.SENSOR_SUB)
+                                 lambda m: self._on_image("depth", m), sensor_qos)
         self.create_subscription(SegmentationClasses, "sim/segmentation_classes",
                                  self._on_classes, qos.LATCHED)
 

@@ -78,8 +78,9 @@ def test_fake_entry_fails_verification_and_is_removed() -> None:
 
 def test_second_goal_seen_while_searching_the_first_is_faster_from_memory() -> None:
     with InProcessSystem(WORLD, CFG, seed=3) as system:
-        first, second = system.run_group(["fridge", "potted plant"], "g", LIVING)
+        first = system.run_episode("fridge", "g", LIVING)
         pose = system.sim.pose
+        second = system.run_episode("potted plant", "g")
     assert first.success and second.success and second.outcome.memory_used
     assert second.outcome.frontiers_tried == 0
     with InProcessSystem(WORLD, CFG, seed=3) as system:

@@ -33,7 +33,7 @@ class FakeChat:
         fake = self
 
         class Handler(BaseHTTPRequestHandler):
-            def do_POST(self) -> None:  # noqa: N802 - http.server's naming
+            def do_POST(self) -> None:
                 length = int(self.headers["Content-Length"])
                 fake.requests.append({"path": self.path,
                                       "body": json.loads(self.rfile.read(length))})
@@ -91,7 +91,9 @@ def test_request_format_and_probability(chat: FakeChat) -> None:
     prefix = "data:image/png;base64,"
     assert all(u.startswith(prefix) for u in urls)
     png = np.frombuffer(base64.b64decode(urls[1][len(prefix):]), np.uint8)
-    decoded = cv2.cvtColor(cv2.imdecode(png, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    bgr = cv2.imdecode(png, cv2.IMREAD_COLOR)
+    assert bgr is not None
+    decoded = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
     assert np.array_equal(decoded, images[1])  # lossless, RGB order kept
 
 

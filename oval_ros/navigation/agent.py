@@ -100,7 +100,7 @@ class AgentConfig:
     random_walk_forward: int = 8
 
 
-class _BudgetSpent(Exception):
+class _BudgetSpentError(Exception):
     """The step budget ran out (unwinds the generator stack to ``run``)."""
 
 
@@ -126,6 +126,8 @@ class OvalAgent:
             self.endpoint = VisionEndpoint(config.verification.endpoint)
         self.verifications: list[VerificationResult] = []
         self._percept: Percept | None = None
+        self._target: Target | None = None
+        self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
 
     # --- Algorithm 1 ----------------------------------------------------------------------
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept
@@ -147,7 +149,7 @@ class OvalAgent:
                     yield from self._explore(frontier)
                 else:
                     yield from self._random_walk()
-        except _BudgetSpent:
+        except _BudgetSpentError:
             return self._outcome(False)
 
     def _look_around(self) -> Steps:
@@ -341,11 +343,11 @@ class OvalAgent:
         self._steps = 0
         self._candidates_tried = 0
         self._frontiers_tried = 0
-        self._target: Target | None = None
+        self._target = None
         self._reason = EndReason.STEP_BUDGET
         self._failed_spots: list[tuple[float, float]] = []
         self._bumps: list[tuple[float, float]] = []
-        self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
+        self._plan_cache = None
         self._trajectory: list[tuple[float, float]] = []
         self.verifications = []
         self._observe(percept)
@@ -353,7 +355,7 @@ class OvalAgent:
 
     def _spend_step(self) -> None:
         if self._steps >= self.config.max_steps:
-            raise _BudgetSpent
+            raise _BudgetSpentError
         self._steps += 1
 
     def _act(self, action: Action) -> Steps:

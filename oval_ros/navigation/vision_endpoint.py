@@ -58,10 +58,11 @@ def png_data_url(rgb: NDArray[np.uint8], max_side: int) -> str:
     """An RGB image as a ``data:image/png;base64,…`` URL, shrunk to ``max_side``."""
     h, w = rgb.shape[:2]
     scale = max_side / max(h, w)
+    image = rgb
     if scale < 1.0:
-        rgb = cv2.resize(rgb, (max(1, round(w * scale)), max(1, round(h * scale))),
-                         interpolation=cv2.INTER_AREA)
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        image = np.asarray(cv2.resize(rgb, (max(1, round(w * scale)), max(1, round(h * scale))),
+                                      interpolation=cv2.INTER_AREA), dtype=np.uint8)
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     if not ok:
         raise ValueError("PNG encoding failed")
     return "data:image/png;base64," + base64.b64encode(buf.tobytes()).decode("ascii")
