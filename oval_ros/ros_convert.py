@@ -49,6 +49,11 @@ def stamp_to_ns(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
+def ns_to_stamp(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time (exact)."""
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
 def seconds_to_stamp(t: float) -> Time:
     """Float seconds -> builtin_interfaces/Time."""
     sec = math.floor(t)

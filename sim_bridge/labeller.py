@@ -151,6 +151,12 @@ class LabellerConfig:
     junk_score_max: float = 0.6
 
 
+def _wire(score: float) -> float:
+    """The score as float32 holds it: Detections carry float32, so in-process and ROS
+    consumers see the same value."""
+    return float(np.float32(score))
+
+
 def _clip01(p: float) -> float:
     return min(1.0, max(0.0, p))
 
@@ -258,7 +264,7 @@ class AutoLabeller:
             if info.color_name and u_adj < c.adjective_rate:
                 text = f"{info.color_name} {text}"
             score = _clip01(score + c.noise_scale * c.score_noise_std * jitter)
-            out.append(Detection(text, score, box))
+            out.append(Detection(text, _wire(score), box))
         return out
 
     def _junk(self, seg: NDArray[np.int32], rng: np.random.Generator) -> list[Detection]:
@@ -286,5 +292,5 @@ class AutoLabeller:
                 words = self.vocabulary.junk[kind]
                 text = words[int(u_word * len(words))]
                 score = c.junk_score_min + (c.junk_score_max - c.junk_score_min) * u_score
-                out.append(Detection(text, float(score), box))
+                out.append(Detection(text, _wire(float(score)), box))
         return out

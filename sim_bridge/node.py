@@ -23,8 +23,8 @@ from oval_ros.nodes.common import declare, run_node
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
+    ns_to_stamp,
     numpy_to_image,
-    seconds_to_stamp,
 )
 from sim_bridge.episodes import Episode
 from sim_bridge.session import SimSession
@@ -108,6 +108,7 @@ class SimBridge(Node):
         response.step_count = self.session.step_count
         response.pose = matrix_to_pose(base_pose_matrix(obs.pose.x, obs.pose.y, obs.pose.yaw))
         response.camera_tilt = float(obs.pose.tilt)
+        response.stamp = ns_to_stamp(self.session.stamp_ns)
         response.message = "collided" if result.collided else ""
         return response
 
@@ -134,6 +135,7 @@ class SimBridge(Node):
         response.scene = self.session.world.name
         response.goal_category = episode.goal_category if episode and request.episode_file else ""
         response.message = f"loaded {response.scene}"
+        response.stamp = ns_to_stamp(self.session.stamp_ns)
         return response
 
     def _on_evaluate(
@@ -152,7 +154,7 @@ class SimBridge(Node):
 
     # -- publishing -------------------------------------------------------------------
     def _header(self, frame_id: str) -> Header:
-        return Header(stamp=seconds_to_stamp(self.session.time), frame_id=frame_id)
+        return Header(stamp=ns_to_stamp(self.session.stamp_ns), frame_id=frame_id)
 
     def _publish_classes(self) -> None:
         msg = SegmentationClasses(header=self._header(self._camera_frame))
@@ -163,7 +165,7 @@ class SimBridge(Node):
         self._pub_classes.publish(msg)
 
     def _publish_frame(self, obs: Observation) -> None:
-        stamp = seconds_to_stamp(self.session.time)
+        stamp = ns_to_stamp(self.session.stamp_ns)
         self._pub_clock.publish(Clock(clock=stamp))
         cam = self._header(self._camera_frame)
         t_map_base = base_pose_matrix(

@@ -29,12 +29,16 @@ class StopEvaluation:
 class SimSession:
     """One simulator at a time; every refusal raises ValueError/RuntimeError unchanged."""
 
-    def __init__(self, config: SimConfig, step_duration: float) -> None:
+    def __init__(
+        self, config: SimConfig, step_duration: float, world: World | None = None
+    ) -> None:
         if not step_duration > 0.0:
             raise ValueError("step_duration must be > 0")
         self.config = config
         self.step_duration = step_duration
-        self.sim: Simulator | None = None
+        self._step_ns = round(step_duration * 1e9)
+        # With a world the simulator is built now (the robot is placed by start_in).
+        self.sim: Simulator | None = Simulator(world, config) if world is not None else None
         self.episode: Episode | None = None
         self.step_count = 0
         # Sim time never goes back, also across resets, so stamps stay unique.
@@ -46,14 +50,26 @@ class SimSession:
         return self._require().world
 
     @property
+    def stamp_ns(self) -> int:
+        """Sim time of the newest frame in integer nanoseconds (the frame's stamp)."""
+        return self._ticks * self._step_ns
+
+    @property
     def time(self) -> float:
         """Sim time in seconds of the newest frame."""
-        return self._ticks * self.step_duration
+        return self.stamp_ns * 1e-9
 
     def _require(self) -> Simulator:
         if self.sim is None:
             raise RuntimeError("no world loaded: call reset first")
         return self.sim
+
+    def start_in(
+        self, world: World, start: tuple[float, float, float], floor: int
+    ) -> None:
+        """Load ``world`` (reused when unchanged) with the robot at ``start`` (x, y, yaw)."""
+        self._place(world, start, floor)
+        self._started(None)
 
     def _place(self, world: World, start: tuple[float, float, float], floor: int) -> None:
         """Load ``world`` (reusing the current one if equal) and put the robot at ``start``;

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from PIL import Image, ImageDraw
@@ -45,6 +45,21 @@ def _footprint(obj: ObjectInstance) -> list[tuple[float, float]]:
             ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))]
 
 
+def pixel_mapping(
+    world: World, floor: int, config: TopdownConfig | None = None
+) -> tuple[tuple[int, int], Callable[[float, float], tuple[float, float]]]:
+    """(image size, map (x, y) -> pixel (u, v)) of a floor's top-down picture."""
+    cfg = config or TopdownConfig()
+    x0, y0, x1, y1 = world.floor_bounds(floor)
+    k, m = cfg.pixels_per_metre, cfg.margin_m
+    size = (math.ceil((x1 - x0 + 2 * m) * k), math.ceil((y1 - y0 + 2 * m) * k))
+
+    def px(x: float, y: float) -> tuple[float, float]:
+        return ((x - x0 + m) * k, (y1 + m - y) * k)  # image rows grow southwards
+
+    return size, px
+
+
 def render_topdown(
     world: World,
     floor: int = 0,
@@ -54,15 +69,8 @@ def render_topdown(
 ) -> Image.Image:
     """Rooms (floor colour + type), walls, objects (footprint + category), trajectory."""
     cfg = config or TopdownConfig()
-    x0, y0, x1, y1 = world.floor_bounds(floor)
-    k, m = cfg.pixels_per_metre, cfg.margin_m
-    width = math.ceil((x1 - x0 + 2 * m) * k)
-    height = math.ceil((y1 - y0 + 2 * m) * k)
-
-    def px(x: float, y: float) -> tuple[float, float]:
-        return ((x - x0 + m) * k, (y1 + m - y) * k)  # image rows grow southwards
-
-    img = Image.new("RGB", (width, height), (255, 255, 255))
+    size, px = pixel_mapping(world, floor, cfg)
+    img = Image.new("RGB", size, (255, 255, 255))
     draw = ImageDraw.Draw(img)
     for room in world.rooms:
         if room.floor == floor:

@@ -21,6 +21,9 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "61")
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oval_ros_log_"))
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+# Fast heartbeats for big reliable images (see config/dds/fastdds_localhost.xml).
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
+                      str(ROOT / "config" / "dds" / "fastdds_localhost.xml"))
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[], None]) -> bool:

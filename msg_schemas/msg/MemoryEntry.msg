@@ -5,7 +5,7 @@ string label
 # X: 3-D position of the box centre in the map frame (metres).
 geometry_msgs/Point position
 # C: confidence exp(-sigma * |p_bar - p_c| * D / A_b), in (0, 1].
-float32 confidence
+float64 confidence
 # H: HSV histogram of the frame, normalised to sum 1 (bins flattened h-major).
 float32[] histogram
 uint32[3] histogram_bins

@@ -108,6 +108,9 @@ class BenchSystem(InProcessSystem):
         self._instrument(self.omap, "integrate", "mapping")
         self._instrument(self.memory, "insert_detections", "memory")
 
+    def __enter__(self) -> BenchSystem:
+        return self
+
     def _instrument(self, target: object, method: str, module: str,
                     after: Callable[[Any], None] | None = None) -> None:
         """Replace ``target.method`` by a stopwatch around it (``after`` sees the result,
@@ -197,8 +200,10 @@ class GroupTask:
 
 
 def stream_seed(*keys: int) -> int:
-    """A 63-bit seed derived from integer keys (seed, group, episode) by SeedSequence."""
-    return int(np.random.SeedSequence(list(keys)).generate_state(2, np.uint64)[0] >> 1)
+    """A 63-bit seed derived from integer keys (seed, group, episode) by SeedSequence; the
+    key count is appended because SeedSequence ignores trailing zeros ((1, 2) == (1, 2, 0))."""
+    entropy = [*keys, len(keys)]
+    return int(np.random.SeedSequence(entropy).generate_state(2, np.uint64)[0] >> 1)
 
 
 def _start(ep: Episode) -> tuple[float, float, float]:

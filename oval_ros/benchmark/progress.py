@@ -9,7 +9,7 @@ from typing import TextIO
 
 def format_duration(seconds: float) -> str:
     """'1h02m', '3m05s' or '42s'."""
-    s = max(0, int(round(seconds)))
+    s = max(0, round(seconds))
     h, rem = divmod(s, 3600)
     m, sec = divmod(rem, 60)
     if h:
@@ -20,7 +20,7 @@ def format_duration(seconds: float) -> str:
 def format_bar(done: int, total: int, elapsed: float, width: int = 30) -> str:
     """'[#####.....]  12/40  30%  elapsed 1m00s  ETA 2m20s' (ETA from the mean rate)."""
     frac = done / total if total else 1.0
-    filled = int(round(width * frac))
+    filled = round(width * frac)
     eta = elapsed * (total - done) / done if done else float("nan")
     eta_text = format_duration(eta) if done else "?"
     return (f"[{'#' * filled}{'.' * (width - filled)}] {done:>{len(str(total))}}/{total} "

@@ -127,6 +127,10 @@ class OvalAgent:
         self.verifications: list[VerificationResult] = []
         self._percept: Percept | None = None
         self._target: Target | None = None
+        self._candidates_tried = 0
+        self._frontiers_tried = 0
+        # Which branch of Algorithm 1 the episode is in (for status reports).
+        self.phase = "idle"
         self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
 
     # --- Algorithm 1 ----------------------------------------------------------------------
@@ -152,8 +156,13 @@ class OvalAgent:
         except _BudgetSpentError:
             return self._outcome(False)
 
+    def progress(self) -> tuple[str, Target | None, int, int]:
+        """(phase, current target, candidates tried, frontier trips) of the running episode."""
+        return self.phase, self._target, self._candidates_tried, self._frontiers_tried
+
     def _look_around(self) -> Steps:
         """Turn 360° in place (12 × 30°), letting mapping and memory see all around."""
+        self.phase = "looking_around"
         for _ in range(self.config.look_around_turns):
             yield from self._act(Action.TURN_LEFT)
 
@@ -163,6 +172,7 @@ class OvalAgent:
         also removed from memory."""
         target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
         self._target = target
+        self.phase = "going_to_candidate"
         result = yield from self._go_to(candidate.xy, radius, watch=None)
         if result is not GoResult.ARRIVED:
             self._mark_tried(candidate)
@@ -185,6 +195,7 @@ class OvalAgent:
         """Go to a frontier, mark it tried, look around there. A trip cut short by a new
         goal candidate leaves the frontier untried (the loop turns to the candidate)."""
         self._target = Target(TargetKind.FRONTIER, frontier.position)
+        self.phase = "exploring"
         self._frontiers_tried += 1
         watch = (
             {c.id for c in self._untried_candidates()}
@@ -200,6 +211,7 @@ class OvalAgent:
     def _random_walk(self) -> Steps:
         """No candidate, no frontier: turn a random number of times, then walk straight
         until blocked or ``random_walk_forward`` steps."""
+        self.phase = "random_walk"
         for _ in range(int(self.rng.integers(0, 12))):
             yield from self._act(Action.TURN_LEFT)
         for _ in range(self.config.random_walk_forward):
@@ -297,6 +309,7 @@ class OvalAgent:
         """Turn 360° collecting K views, then S = ω·φ + (1 − ω)·C_i with the entry's
         confidence as it stands after those views (they refresh the memory too)."""
         cfg = self.config.verification
+        self.phase = "verifying"
         views: list[View] = []
         images = []
         for _ in range(cfg.views):
@@ -387,6 +400,11 @@ class OvalAgent:
             memory_used=used,
             final_target=target,
         )
+
+
+def episode_seed(seed: int, goal_index: int) -> int:
+    """The agent's seed for the ``goal_index``-th goal of a run seeded by ``seed``."""
+    return seed * 100_003 + goal_index
 
 
 class AgentRun:

@@ -21,7 +21,7 @@ from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.scoring import CooccurrenceTable
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import SynonymProvider
-from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent
+from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent, episode_seed
 from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
 from oval_ros.navigation.percept import EpisodeOutcome, Percept
 from oval_ros.navigation.verification import VerificationResult
@@ -29,7 +29,8 @@ from oval_ros.navigation.vision_endpoint import VisionEndpoint
 from oval_ros.navigation.world_view import InProcessWorldView
 from sim_bridge.ground_truth import is_success, shortest_path_length, spl
 from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load_vocabulary
-from sim_bridge.simulator import Observation, SimConfig, Simulator
+from sim_bridge.session import SimSession
+from sim_bridge.simulator import Observation, SimConfig
 from sim_bridge.world import World
 
 
@@ -46,6 +47,9 @@ class SystemConfig:
     lifelong: LifelongConfig = field(default_factory=LifelongConfig)
     # Keep RGB frames in the percepts (only the vision endpoint reads them).
     percept_rgb: bool = False
+    # Sim time per action (s): frame stamps, hence the labeller's per-frame noise streams,
+    # are those the sim_bridge node publishes, so a ROS run sees the same detections.
+    step_duration: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,9 @@ class InProcessSystem:
         self.world = world
         self.config = cfg = config or SystemConfig()
         self.seed = seed
-        self.sim = Simulator(world, cfg.sim)
+        self.session = SimSession(cfg.sim, cfg.step_duration, world)
+        assert self.session.sim is not None
+        self.sim = self.session.sim
         self.labeller = AutoLabeller(load_vocabulary(), cfg.labeller, seed)
         self.instances = {o.instance_id: InstanceInfo(o.category, o.color_name)
                           for o in world.objects}
@@ -93,7 +99,6 @@ class InProcessSystem:
         self.table = CooccurrenceTable.load()
         self.endpoint = endpoint
         self.episodes = 0
-        self._stamp = 0.0
 
     def close(self) -> None:
         """Release the simulator and the memory."""
@@ -123,9 +128,9 @@ class InProcessSystem:
             pose = self.sim.pose
             start = (pose.x, pose.y, pose.yaw)
             floor = pose.floor
-        self.sim.reset(start[0], start[1], start[2], floor)
+        self.session.start_in(self.world, start, floor)
         agent = OvalAgent(self.config.agent, self.view, self.lifelong,
-                          seed=self.seed * 100_003 + self.episodes, table=self.table,
+                          seed=episode_seed(self.seed, self.episodes), table=self.table,
                           endpoint=self.endpoint)
         self.episodes += 1
         run = AgentRun(agent, goal, self.synonyms.expand(goal).synonyms)
@@ -136,7 +141,7 @@ class InProcessSystem:
             actions.append(action)
             if action is Action.STOP:
                 break
-            collided = self.sim.step(action).collided
+            collided = self.session.step(action).collided
             pose = self.sim.pose
             trajectory.append((pose.x, pose.y))
             action = run.step(self._sense(collided))
@@ -159,12 +164,12 @@ class InProcessSystem:
 
     def _sense(self, collided: bool) -> Percept:
         """Observe, label, update map and memory; the agent's percept of it."""
-        obs = self.sim.observe()
-        detections = self.labeller.label(obs.seg, obs.depth, self.instances)
+        obs = self.session.observe()
+        stamp_ns = self.session.stamp_ns
+        detections = self.labeller.label(obs.seg, obs.depth, self.instances, frame_key=stamp_ns)
         self._integrate(obs)
-        self._stamp += 1.0
         self.memory.insert_detections(obs.rgb, obs.depth, obs.intrinsics, obs.T_map_optical,
-                                      detections, self._stamp)
+                                      detections, stamp_ns * 1e-9)
         return Percept(
             obs.pose.x, obs.pose.y, obs.pose.yaw, obs.pose.tilt, collided, tuple(detections),
             obs.intrinsics.width, obs.intrinsics.height,
@@ -172,5 +177,6 @@ class InProcessSystem:
         )
 
     def _integrate(self, obs: Observation) -> None:
-        self.omap.integrate(obs.depth, obs.intrinsics, obs.T_map_optical,
-                            self.world.floor_z(obs.pose.floor))
+        # floor_z as the mapping node derives it from the camera pose (bit-identical).
+        floor_z = float(obs.T_map_optical[2, 3]) - self.config.sim.camera_height
+        self.omap.integrate(obs.depth, obs.intrinsics, obs.T_map_optical, floor_z)

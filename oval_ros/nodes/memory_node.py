@@ -18,6 +18,7 @@ from oval_interfaces.srv import MemoryStore as MemoryStoreSrv
 from oval_interfaces.srv import QueryMemory, RemoveMemoryEntry
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
+from builtin_interfaces.msg import Time
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -39,7 +40,6 @@ from oval_ros.ros_convert import (
     msg_to_detections,
     pose_to_matrix,
     stamp_to_ns,
-    stamp_to_seconds,
 )
 from oval_ros.sync import StampSynchronizer
 
@@ -99,7 +99,8 @@ class MemoryNode(Node):
             "runs) instead of best effort (REP 2003)", read_only=True))
         self.drops = DropCounter(self)
         self._sync = StampSynchronizer(STREAMS)
-        self._last_stamp = self.get_clock().now().to_msg()
+        # Stamp of the newest processed frame; zero until the first one (nothing seen yet).
+        self._last_stamp = Time()
 
         self._pub_entries = self.create_publisher(MemoryEntryArray, "memory/entries",
                                                   qos.LATCHED)
@@ -162,7 +163,7 @@ class MemoryNode(Node):
         stamp = frame["detections"].header.stamp
         try:
             self.store.insert_detections(rgb, depth, intrinsics, t_map_optical, detections,
-                                         stamp_to_seconds(stamp))
+                                         stamp_to_ns(stamp) * 1e-9)
         except ValueError as err:
             self.drops.drop("rejected_frame", str(err))
             return

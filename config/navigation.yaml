@@ -1,0 +1,35 @@
+# Parameters of the navigation node (goal service, Algorithm 1, verification).
+/**:
+  ros__parameters:
+    seed: 0                       # agent seed; goal k uses seed*100003 + k
+    max_goal_length: 64           # longer goal strings are refused
+    sync_timeout: 10.0            # wait this long for map/frontiers/memory of a frame (s)
+    step_timeout: 30.0            # sim/step answer timeout (s)
+    reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
+    map_frame: map
+    map_resolution: 0.05          # the mapping node's cell size (m)
+    robot_radius: 0.18            # inflation radius for planning (m)
+    a_d: 1.0                      # frontier score o_d + o_s + o_f (paper constants)
+    a_s: 0.5
+    a_f: 1.0
+    sigma_d: 1.0                  # paper: Sigma = 1e6 mm^2, i.e. sigma = 1 m
+    sigma_s: 1.0
+    sigma_f: 1.0
+    d_th: 5.0                     # o_d is 0 beyond this distance (m)
+    use_distance: true
+    use_semantic: true
+    use_footprint: true
+    frontier_choice: argmax       # argmax (repeatable) or softmax (seeded)
+    softmax_temperature: 0.1
+    vlm_base_url: ""              # OpenAI-compatible vision endpoint for phi ("" = env)
+    vlm_model: ""
+    vlm_timeout: 30.0
+    max_steps: 500                # step budget per goal (paper)
+    look_around_turns: 12         # 12 x 30 deg
+    goal_radius: 0.7              # candidate reached within this distance (m)
+    target_step_cap: 150          # steps before a target is given up
+    frontier_policy: score        # score (OVAL) or nearest
+    use_verification: true
+    omega: 0.5                    # S = omega*phi + (1 - omega)*C (paper)
+    verify_threshold: 0.4         # STOP iff S >= this
+    use_vision_endpoint: false

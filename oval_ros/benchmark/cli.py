@@ -1,0 +1,142 @@
+"""``oval_benchmark``: run the lifelong / standard ObjectNav benchmark and write the report.
+
+Presets (every option given explicitly overrides the preset's value):
+
+- ``quick``: 2 worlds, groups of 3, oval / vlfm-like / goat-like, lifelong only,
+  160x120, 300 steps: a few minutes on 2 cores.
+- ``full``: 8 worlds, groups of 4, every method in the lifelong setting and the Table I /
+  Table IV methods in the standard setting, 160x120, 500 steps: about 25 minutes on 2
+  cores (the committed report in results/ is this preset).
+
+160x120 instead of the simulator's 320x240 default: rendering is ~60 % of a step and
+2.6x cheaper at that size, and the labeller's size-dependent misses scale with the image.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from oval_ros.benchmark.dataset import build_dataset, read_goal_file, trim_dataset
+from oval_ros.benchmark.episode import LIFELONG, SETTINGS, STANDARD, RunSettings
+from oval_ros.benchmark.methods import METHODS
+from oval_ros.benchmark.progress import Progress
+from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
+from oval_ros.benchmark.runner import make_tasks, run_benchmark
+from sim_bridge.episodes import load_dataset
+
+TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance",
+                 "no-semantic")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Defaults of one preset; ``methods`` per setting."""
+
+    worlds: int
+    episodes_per_group: int
+    max_steps: int
+    width: int
+    height: int
+    methods: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+PRESETS: dict[str, Preset] = {
+    "quick": Preset(2, 3, 300, 160, 120, {LIFELONG: ("oval", "vlfm-like", "goat-like")}),
+    "full": Preset(8, 4, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
+}
+
+
+def _resolution(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"resolution must be WxH, not {text!r}") from None
+    return w, h
+
+
+def _names(text: str) -> list[str]:
+    return [s.strip() for s in text.split(",") if s.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (see the module docstring for the presets)."""
+    p = argparse.ArgumentParser(
+        prog="oval_benchmark",
+        description="Lifelong / standard ObjectNav benchmark of OVAL and its baselines and "
+                    "ablations on the pybullet simulator; writes report.md, episodes.csv, "
+                    "episodes.json and fig5_goal_index.png to --out.")
+    p.add_argument("--preset", choices=sorted(PRESETS), default="quick")
+    p.add_argument("--worlds", type=int, help="generated worlds (preset)")
+    p.add_argument("--dataset", type=Path, help="a sim_bridge dataset JSON instead")
+    p.add_argument("--seed", type=int, default=0, help="dataset and every random stream")
+    p.add_argument("--episodes-per-group", type=int, help="goals per lifelong group")
+    goals = p.add_mutually_exclusive_group()
+    goals.add_argument("--goals", type=_names, help="comma list of goal categories to keep")
+    goals.add_argument("--goal-file", type=Path, help="goal categories, one per line")
+    p.add_argument("--vocabulary", type=Path, help="labeller vocabulary YAML")
+    p.add_argument("--lexicon", type=Path, help="synonym lexicon YAML")
+    p.add_argument("--noise", type=float, default=1.0, help="labeller noise scale")
+    p.add_argument("--resolution", type=_resolution, help="camera WxH (preset: 160x120)")
+    p.add_argument("--max-steps", type=int, help="step budget per goal (preset)")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                   help="worker processes (default: one per core)")
+    p.add_argument("--methods", type=_names,
+                   help=f"comma list of {', '.join(METHODS)} (preset)")
+    p.add_argument("--setting", choices=(*SETTINGS, "both"),
+                   help="lifelong, standard or both (preset)")
+    p.add_argument("--out", type=Path, default=Path("benchmark_out"), help="output folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of the ``oval_benchmark`` console script."""
+    args = build_parser().parse_args(argv)
+    preset = PRESETS[args.preset]
+    worlds = args.worlds or preset.worlds
+    per_group = args.episodes_per_group or preset.episodes_per_group
+    width, height = args.resolution or (preset.width, preset.height)
+    goals = args.goals or (read_goal_file(args.goal_file) if args.goal_file else None)
+    if args.dataset is not None:
+        dataset = trim_dataset(load_dataset(args.dataset), args.episodes_per_group)
+        if goals:
+            raise SystemExit("--goals/--goal-file filter generated datasets, not --dataset")
+    else:
+        dataset = build_dataset(args.seed, worlds, per_group, goals)
+    settings = RunSettings(
+        seed=args.seed, width=width, height=height,
+        max_steps=args.max_steps or preset.max_steps, noise=args.noise,
+        vocabulary=str(args.vocabulary) if args.vocabulary else None,
+        lexicon=str(args.lexicon) if args.lexicon else None)
+    if args.setting is not None:
+        chosen = SETTINGS if args.setting == "both" else (args.setting,)
+        plan = {s: tuple(args.methods or preset.methods.get(s, TABLE_METHODS))
+                for s in chosen}
+    else:
+        plan = {s: tuple(args.methods) if args.methods else ms
+                for s, ms in preset.methods.items()}
+    tasks = [t for s, ms in plan.items() for t in make_tasks(dataset, ms, [s], settings)]
+    total = sum(t.episodes for t in tasks)
+    progress = None if args.no_progress else Progress(total, "oval_benchmark ")
+    t0 = time.monotonic()
+    records = run_benchmark(tasks, args.workers, progress)
+    if progress is not None:
+        progress.close()
+    info = RunInfo(
+        command=shlex.join(["oval_benchmark", *(sys.argv[1:] if argv is None else argv)]),
+        machine=machine_description(), wall_seconds=time.monotonic() - t0,
+        workers=args.workers, settings=settings, worlds=len(dataset.worlds),
+        groups=len(dataset.groups), episodes=sum(len(g.episodes) for g in dataset.groups))
+    report = write_outputs(records, info, args.out)
+    print(f"{len(records)} episodes -> {report}")
+
+
+if __name__ == "__main__":
+    main()

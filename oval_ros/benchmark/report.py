@@ -1,0 +1,306 @@
+"""The benchmark's output: markdown report (paper-style tables), CSV, JSON and Fig. 5 PNG."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from PIL import Image, ImageDraw
+
+from oval_ros.benchmark.episode import LIFELONG, STANDARD, RunSettings
+from oval_ros.benchmark.methods import METHODS, describe_overrides
+from oval_ros.benchmark.metrics import (
+    BootstrapConfig,
+    Estimate,
+    by_goal_index,
+    failure_counts,
+    summarise,
+    time_per_step,
+)
+from oval_ros.benchmark.records import FAILURE_CAUSES, TIMED_MODULES, EpisodeRecord, csv_columns
+
+YES, NO = "✓", "×"
+# Table II (lifelong) and Table IV (standard in the paper): (method, switches) rows.
+TABLE_II = (("no-verification", (NO, YES, YES)), ("no-memory", (YES, NO, YES)),
+            ("nearest-frontier", (YES, YES, NO)), ("oval", (YES, YES, YES)))
+TABLE_IV = (("no-footprint", (NO, YES, YES)), ("no-distance", (YES, NO, YES)),
+            ("no-semantic", (YES, YES, NO)), ("oval", (YES, YES, YES)))
+TABLE_I = (("vlfm-like", (YES, NO)), ("goat-like", (NO, YES)), ("oval", (YES, YES)))
+PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34))
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What the report header states about the run."""
+
+    command: str
+    machine: str
+    wall_seconds: float
+    workers: int
+    settings: RunSettings
+    worlds: int
+    groups: int
+    episodes: int
+
+
+def machine_description() -> str:
+    """CPU, core count, OS and Python version of this machine."""
+    cpu = platform.processor() or platform.machine()
+    model = ""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    return (f"{model or cpu}, {os.cpu_count()} CPUs, {platform.system()} "
+            f"{platform.release()}, Python {sys.version.split()[0]}")
+
+
+def _pct(e: Estimate) -> str:
+    if math.isnan(e.mean):
+        return "–"
+    return f"{100 * e.mean:.1f} [{100 * e.low:.1f}, {100 * e.high:.1f}]"
+
+
+def _select(records: Sequence[EpisodeRecord], method: str, setting: str
+            ) -> list[EpisodeRecord]:
+    return [r for r in records if r.method == method and r.setting == setting]
+
+
+def _present(records: Sequence[EpisodeRecord]) -> tuple[list[str], list[str]]:
+    methods = [m for m in METHODS if any(r.method == m for r in records)]
+    settings = [s for s in (LIFELONG, STANDARD) if any(r.setting == s for r in records)]
+    return methods, settings
+
+
+def _switch_table(records: Sequence[EpisodeRecord], rows: Sequence[tuple[str, tuple[str, ...]]],
+                  switch_names: Sequence[str], settings: Sequence[str], boot: BootstrapConfig
+                  ) -> list[str]:
+    head = " | ".join(switch_names)
+    cols = " | ".join(f"{s} SR (%) | {s} SPL (%)" for s in settings)
+    lines = [f"| method | {head} | {cols} |",
+             "|" + "---|" * (1 + len(switch_names) + 2 * len(settings))]
+    for method, marks in rows:
+        cells = []
+        for s in settings:
+            sel = _select(records, method, s)
+            if sel:
+                summary = summarise(sel, boot)
+                cells += [_pct(summary.sr), _pct(summary.spl)]
+            else:
+                cells += ["not run", "not run"]
+        lines.append(f"| {method} | {' | '.join(marks)} | {' | '.join(cells)} |")
+    return lines
+
+
+def _expectations(records: Sequence[EpisodeRecord], boot: BootstrapConfig) -> list[str]:
+    """The paper's orderings, checked on these numbers (difference of means, and whether
+    the two intervals overlap)."""
+    checks: list[tuple[str, str, str, str]] = [
+        ("oval", "vlfm-like", LIFELONG, "sr"), ("oval", "goat-like", LIFELONG, "sr")]
+    for m, _ in TABLE_II[:-1]:
+        checks.append(("oval", m, LIFELONG, "sr"))
+    for m, _ in TABLE_IV[:-1]:
+        checks.append(("oval", m, STANDARD, "sr"))
+    lines = ["| expectation | setting | difference (points) | holds | intervals overlap |",
+             "|---|---|---|---|---|"]
+    for a, b, setting, metric in checks:
+        ra, rb = _select(records, a, setting), _select(records, b, setting)
+        if not ra or not rb:
+            continue
+        ea = getattr(summarise(ra, boot), metric)
+        eb = getattr(summarise(rb, boot), metric)
+        overlap = ea.low <= eb.high and eb.low <= ea.high
+        lines.append(f"| {a} {metric.upper()} > {b} {metric.upper()} | {setting} | "
+                     f"{100 * (ea.mean - eb.mean):+.1f} | {YES if ea.mean > eb.mean else NO} | "
+                     f"{'yes' if overlap else 'no'} |")
+    return lines
+
+
+def _category_table(records: Sequence[EpisodeRecord], methods: Sequence[str],
+                    settings: Sequence[str]) -> list[str]:
+    """Successes / episodes per goal category and method (first setting present)."""
+    if not settings:
+        return []
+    setting = settings[0]
+    goals = sorted({r.goal for r in records if r.setting == setting})
+    lines = [f"## Successes by goal category ({setting})", "",
+             "| goal | " + " | ".join(methods) + " |", "|" + "---|" * (1 + len(methods))]
+    for goal in goals:
+        cells = []
+        for m in methods:
+            sel = [r for r in _select(records, m, setting) if r.goal == goal]
+            cells.append(f"{sum(r.success for r in sel)}/{len(sel)}" if sel else "–")
+        lines.append(f"| {goal} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
+def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str | None,
+                    boot: BootstrapConfig | None = None) -> str:
+    """The whole report as markdown."""
+    boot = boot or BootstrapConfig()
+    methods, settings = _present(records)
+    s = info.settings
+    out = [
+        "# Lifelong ObjectNav benchmark", "",
+        f"- command: `{info.command}`",
+        f"- machine: {info.machine}",
+        f"- wall time: {info.wall_seconds / 60:.1f} min on {info.workers} worker(s)",
+        f"- data: {info.worlds} generated worlds, {info.groups} groups, {info.episodes} "
+        f"episodes per (method, setting); seed {s.seed}",
+        f"- camera {s.width}x{s.height}, step budget {s.max_steps}, labeller noise scale "
+        f"{s.noise}, vocabulary {s.vocabulary or 'packaged'}, lexicon "
+        f"{s.lexicon or 'packaged'}",
+        f"- SR and SPL in %, mean [95 % percentile-bootstrap interval, {boot.resamples} "
+        f"resamples, seed {boot.seed}]", "",
+        "## Table I — methods (cf. paper Table I lifelong, Table III standard)", "",
+        *_switch_table(records, TABLE_I, ["open vocabulary", "lifelong memory"], settings,
+                       boot), "",
+        "## Table II — verify STOP / memory model / probability map ablations", "",
+        *_switch_table(records, TABLE_II, ["verify STOP", "memory model", "probability map"],
+                       settings, boot), "",
+        "## Table IV — probability-map terms (o_f footprint, o_d distance, o_s semantics)", "",
+        *_switch_table(records, TABLE_IV, ["o_f", "o_d", "o_s"], settings, boot), "",
+        "## Every method", "",
+        "| method | setting | episodes | SR (%) | SPL (%) | mean steps | memory used | "
+        + " | ".join(FAILURE_CAUSES) + " |",
+        "|" + "---|" * (7 + len(FAILURE_CAUSES)),
+    ]
+    for setting in settings:
+        for m in methods:
+            sel = _select(records, m, setting)
+            if not sel:
+                continue
+            summary = summarise(sel, boot)
+            fails = failure_counts(sel)
+            steps = sum(r.steps for r in sel) / len(sel)
+            used = sum(r.memory_used for r in sel)
+            out.append(f"| {m} | {setting} | {len(sel)} | {_pct(summary.sr)} | "
+                       f"{_pct(summary.spl)} | {steps:.0f} | {used} | "
+                       + " | ".join(str(fails[c]) for c in FAILURE_CAUSES) + " |")
+    out += ["", "Failure causes: `wrong_stop` STOP farther than 1 m from every goal instance; "
+            "`never_saw_goal` no frame showed ≥ min_pixels of a goal instance (simulator "
+            "segmentation); `saw_not_reached` seen but the robot never stood within 1 m; "
+            "`timeout` stood within 1 m at some step but the budget ran out before a STOP.",
+            "", "## Fig. 5 — SR and SPL by goal index within a lifelong group", ""]
+    if figure:
+        out += [f"![SR and SPL vs goal index]({figure})", ""]
+    curves = {m: by_goal_index(_select(records, m, LIFELONG)) for m in methods}
+    indices = sorted({k for c in curves.values() for k in c})
+    if indices:
+        out += ["| method | " + " | ".join(f"goal {k + 1} SR / SPL" for k in indices) + " |",
+                "|" + "---|" * (1 + len(indices))]
+        for m, curve in curves.items():
+            cells = [f"{100 * curve[k][0]:.0f} / {100 * curve[k][1]:.0f} (n={curve[k][2]})"
+                     if k in curve else "–" for k in indices]
+            out.append(f"| {m} | " + " | ".join(cells) + " |")
+        out.append("")
+    out += _category_table(records, methods, settings)
+    out += ["## Decision-loop time per step (ms)", "",
+            "| method | setting | " + " | ".join(TIMED_MODULES) + " | total |",
+            "|" + "---|" * (3 + len(TIMED_MODULES))]
+    for setting in settings:
+        for m in methods:
+            sel = _select(records, m, setting)
+            if sel:
+                t = time_per_step(sel)
+                out.append(f"| {m} | {setting} | "
+                           + " | ".join(f"{1000 * t[k]:.1f}" for k in TIMED_MODULES)
+                           + f" | {1000 * sum(t.values()):.1f} |")
+    out += ["", "`agent` is the episode's wall time minus the other modules: Algorithm 1's "
+            "decisions incl. frontier extraction, planning and memory queries.", "",
+            "## The paper's orderings on these numbers", "", *_expectations(records, boot), "",
+            "## Methods", "", "| method | what changes | overrides |", "|---|---|---|"]
+    for m in methods:
+        spec = METHODS[m]
+        out.append(f"| {m} | {spec.description} | "
+                   f"`{json.dumps(describe_overrides(spec.overrides))}` |")
+    return "\n".join(out) + "\n"
+
+
+def draw_goal_index_figure(records: Sequence[EpisodeRecord], path: Path,
+                           size: tuple[int, int] = (900, 380)) -> bool:
+    """Fig. 5 as a PNG: SR (left) and SPL (right) in % vs goal index, one line per method
+    (lifelong records only); False (no file) when there is nothing to draw."""
+    methods, _ = _present(records)
+    curves = {m: by_goal_index(_select(records, m, LIFELONG)) for m in methods}
+    curves = {m: c for m, c in curves.items() if c}
+    if not curves:
+        return False
+    last = max(max(c) for c in curves.values())
+    width, height = size
+    img = Image.new("RGB", size, "white")
+    draw = ImageDraw.Draw(img)
+    legend_w, gap = 130, 50
+    panel_w = (width - 50 - gap - legend_w) // 2
+    for panel, title in enumerate(("SR (%)", "SPL (%)")):
+        x0, y0 = 50 + panel * (panel_w + gap), 30
+        x1, y1 = x0 + panel_w, height - 45
+        draw.rectangle((x0, y0, x1, y1), outline="black")
+        draw.text((x0 + panel_w // 2 - 20, 10), title, fill="black")
+        for v in range(0, 101, 25):
+            y = y1 - (y1 - y0) * v / 100
+            draw.line((x0 - 4, y, x0, y), fill="black")
+            draw.text((x0 - 28, y - 6), f"{v}", fill="black")
+        for k in range(last + 1):
+            x = x0 + (x1 - x0) * (k / last if last else 0.5)
+            draw.line((x, y1, x, y1 + 4), fill="black")
+            draw.text((x - 3, y1 + 8), f"{k + 1}", fill="black")
+        draw.text((x0 + panel_w // 2 - 30, height - 20), "goal index", fill="black")
+        for n, curve in enumerate(curves.values()):
+            colour = PALETTE[n % len(PALETTE)]
+            pts = [(x0 + (x1 - x0) * (k / last if last else 0.5),
+                    y1 - (y1 - y0) * curve[k][panel]) for k in sorted(curve)]
+            if len(pts) > 1:
+                draw.line(pts, fill=colour, width=2)
+            for x, y in pts:
+                draw.ellipse((x - 3, y - 3, x + 3, y + 3), fill=colour)
+    for n, m in enumerate(curves):
+        y = 35 + 16 * n
+        lx = width - legend_w + 10
+        draw.line((lx, y + 6, lx + 15, y + 6), fill=PALETTE[n % len(PALETTE)], width=3)
+        draw.text((lx + 20, y), m, fill="black")
+    img.save(path)
+    return True
+
+
+def write_outputs(records: Sequence[EpisodeRecord], info: RunInfo, out_dir: Path) -> Path:
+    """report.md, episodes.csv, episodes.json and fig5_goal_index.png in ``out_dir``;
+    returns the report's path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / "episodes.csv", "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=csv_columns())
+        writer.writeheader()
+        for r in records:
+            writer.writerow(r.csv_row())
+    payload: dict[str, Any] = {
+        "format": "oval_benchmark_episodes", "run": asdict(info),
+        "methods": {m: describe_overrides(METHODS[m].overrides) for m in METHODS},
+        "episodes": [r.to_dict() for r in records],
+    }
+    (out_dir / "episodes.json").write_text(json.dumps(payload, indent=1) + "\n",
+                                           encoding="utf-8")
+    figure = "fig5_goal_index.png"
+    drawn = draw_goal_index_figure(records, out_dir / figure)
+    report = out_dir / "report.md"
+    report.write_text(render_markdown(records, info, figure if drawn else None),
+                      encoding="utf-8")
+    return report
+
+
+def load_records(path: Path) -> list[EpisodeRecord]:
+    """The episode records of an episodes.json written by :func:`write_outputs`."""
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if data.get("format") != "oval_benchmark_episodes":
+        raise ValueError(f"{path} is not an oval_benchmark episodes file")
+    return [EpisodeRecord.from_dict(d) for d in data["episodes"]]

@@ -1,0 +1,160 @@
+"""``oval_mission``: start the whole graph, send a sequence of goals, write a report.
+
+Every node runs as its own process with localhost-only discovery on a private ROS domain;
+all of them are stopped cleanly at the end, on an error, and on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from oval_ros.mission.graph import NodeGraph, ros_environment
+from sim_bridge.labeller import evaluation_category_of
+from sim_bridge.world import generate_world
+
+DEFAULT_GOALS = "cup,remote control,sofa,bed,fridge"
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """Command-line options."""
+    p = argparse.ArgumentParser(
+        prog="oval_mission",
+        description="Run sim_bridge, auto_labeller, mapping, memory and navigation as "
+        "processes, ask for open-vocabulary goals one after another (one lifelong episode "
+        "group), and report outcome, steps, path length and SPL per goal.")
+    p.add_argument("--world-seed", type=int, default=4, help="generated world (default 4)")
+    p.add_argument("--floor", type=int, default=0, help="floor of the world (default 0)")
+    p.add_argument("--goals", default=DEFAULT_GOALS,
+                   help=f"comma-separated open-vocabulary goals (default {DEFAULT_GOALS!r})")
+    p.add_argument("--seed", type=int, default=0, help="labeller and agent seed")
+    p.add_argument("--resolution", default="320x240", help="camera WxH (default 320x240)")
+    p.add_argument("--max-steps", type=int, default=500, help="step budget per goal")
+    p.add_argument("--domain-id", type=int,
+                   default=int(os.environ.get("OVAL_MISSION_DOMAIN_ID", "87")),
+                   help="private ROS_DOMAIN_ID of the mission's graph (0-101; default 87)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="report folder (default reports/mission-<time>)")
+    p.add_argument("--goal-timeout", type=float, default=900.0,
+                   help="wall-clock seconds allowed per goal")
+    args = p.parse_args(argv)
+    args.goal_list = [g.strip() for g in args.goals.split(",") if g.strip()]
+    if not args.goal_list:
+        p.error("--goals: give at least one goal")
+    try:
+        args.width, args.height = (int(v) for v in args.resolution.lower().split("x"))
+    except ValueError:
+        p.error(f"--resolution must look like 320x240, got {args.resolution!r}")
+    if not 0 <= args.domain_id <= 101:
+        p.error("--domain-id must be in 0..101")
+    return args
+
+
+def node_parameters(args: argparse.Namespace, out: Path) -> dict[str, list[str]]:
+    """Per-node parameter overrides: one world, reliable sensors (reproducible), one seed."""
+    reliable = "reliable_sensors:=true"
+    return {
+        "sim_bridge": [f"world_seed:={args.world_seed}", f"floor:={args.floor}",
+                       f"width:={args.width}", f"height:={args.height}"],
+        "auto_labeller": [f"seed:={args.seed}", reliable],
+        "mapping": [reliable],
+        "memory": [reliable, f"db_path:={out / 'memory.sqlite'}",
+                   f"scene_key:=world{args.world_seed}-floor{args.floor}"],
+        "navigation": [reliable, f"seed:={args.seed}", f"max_steps:={args.max_steps}"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``oval_mission``; returns the process exit code."""
+    args = parse_args(argv)
+    out = args.out or Path("reports") / time.strftime("mission-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    env = ros_environment(args.domain_id, out / "ros_log")
+    os.environ.update(env)  # this process's own rclpy context uses the same settings
+    # Imported after the environment is set: rclpy reads it at initialisation.
+    from oval_ros.mission.client import GoalRecord, MissionClient, MissionError
+    from oval_ros.mission.report import write_report
+
+    world = generate_world(args.world_seed)
+    graph = NodeGraph(env, out / "logs", node_parameters(args, out))
+    log_lines: list[str] = []
+
+    def say(line: str) -> None:
+        print(line, flush=True)
+        log_lines.append(line)
+
+    say(f"oval_mission: world {world.name} floor {args.floor}, goals {args.goal_list}, "
+        f"seed {args.seed}, {args.width}x{args.height}, ROS_DOMAIN_ID {args.domain_id}")
+    say(f"machine: {platform.machine()} {platform.system()} {os.cpu_count()} CPUs, "
+        f"Python {platform.python_version()}")
+    records: list[GoalRecord] = []
+    code = 0
+    client = None
+    try:
+        graph.start()
+        client = MissionClient()
+        client.wait_ready(120.0)
+        group = f"world{args.world_seed}-floor{args.floor}"
+        for i, goal in enumerate(args.goal_list):
+            if graph.dead():
+                raise MissionError(f"nodes exited: {graph.dead()} (see {out / 'logs'})")
+            if i == 0:
+                client.start_group(args.world_seed, args.floor, 120.0)
+            else:
+                client.continue_group(args.world_seed, args.floor, 120.0)
+            record = GoalRecord(i, goal, evaluation_category_of(goal))
+            client.run_goal(record, group, args.goal_timeout)
+            records.append(record)
+            say(format_row(record))
+    except KeyboardInterrupt:
+        say("interrupted: stopping the graph")
+        code = 130
+    except MissionError as err:
+        say(f"mission failed: {err}")
+        code = 1
+    finally:
+        if client is not None:
+            client.close()
+        codes = graph.stop()
+        say(f"nodes stopped: {codes}")
+    say(format_totals(records))
+    write_report(out, world, args.floor, records, log_lines, vars_of(args))
+    print(f"report: {out}")
+    return code
+
+
+def vars_of(args: argparse.Namespace) -> dict[str, object]:
+    """The options as JSON-ready values."""
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+
+
+def format_row(r: object) -> str:
+    """One line per goal."""
+    d = asdict(r)  # type: ignore[call-overload]
+    shortest = "n/a" if not math.isfinite(d["shortest"]) else f"{d['shortest']:.2f}"
+    return (f"goal {d['index'] + 1} {d['goal']!r:>18}: {d['outcome']:<22} "
+            f"success={'yes' if d['success'] else 'no ':<3} steps={d['steps']:<4} "
+            f"path={d['travelled']:.2f} m  l={shortest} m  SPL={d['spl']:.3f}  "
+            f"memory_used={'yes' if d['memory_used'] else 'no'}  ({d['seconds']:.0f} s)")
+
+
+def format_totals(records: list) -> str:
+    """The mission's totals."""
+    if not records:
+        return "totals: no goal finished"
+    n = len(records)
+    sr = sum(r.success for r in records) / n
+    mean_spl = sum(r.spl for r in records) / n
+    return (f"totals: {n} goals, success rate {sr:.2f}, mean SPL {mean_spl:.3f}, "
+            f"{sum(r.steps for r in records)} steps, "
+            f"{sum(r.travelled for r in records):.2f} m")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,215 @@
+"""The mission's ROS side: drive the graph through its services, watch its topics.
+
+The mission is the evaluator: besides the robot's own interfaces it calls the simulator's
+evaluation-only service (``evaluation/evaluate_stop``) for success and SPL inputs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid
+from oval_interfaces.msg import FrontierArray, MemoryEntryArray, NavigationStatus
+from oval_interfaces.srv import EvaluateStop, MemoryStore, RequestGoal, SimReset
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from oval_ros import qos
+from oval_ros.mapping.obstacle_map import OccupancyExport
+from oval_ros.ros_convert import msg_to_occupancy, stamp_to_ns
+from sim_bridge.ground_truth import spl
+
+
+class MissionError(RuntimeError):
+    """The graph did not answer as it must (the text says what and where to look)."""
+
+
+@dataclass
+class GoalRecord:
+    """One goal as the evaluator saw it."""
+
+    index: int
+    goal: str
+    category: str | None
+    goal_id: str = ""
+    outcome: str = ""
+    message: str = ""
+    steps: int = 0
+    travelled: float = 0.0
+    shortest: float = math.inf
+    success: bool = False
+    spl: float = 0.0
+    memory_used: bool = False
+    candidates_tried: int = 0
+    frontiers_tried: int = 0
+    seconds: float = 0.0
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+    target: tuple[float, float] | None = None
+    occupancy: OccupancyExport | None = None
+    frontiers: list[tuple[float, float]] = field(default_factory=list)
+    entries: list[dict[str, Any]] = field(default_factory=list)
+
+
+class MissionClient:
+    """An rclpy node on a private context, spun by the mission itself."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("oval_mission", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        n = self.node
+        self.status: list[NavigationStatus] = []
+        self.maps: list[OccupancyGrid] = []
+        self.frontiers: list[FrontierArray] = []
+        self.entries: list[MemoryEntryArray] = []
+        self.poses: list[PoseStamped] = []
+        self.markers: list[MarkerArray] = []
+        n.create_subscription(NavigationStatus, "navigation/status", self.status.append,
+                              qos.LATCHED)
+        n.create_subscription(OccupancyGrid, "map", self._keep_last(self.maps), qos.LATCHED)
+        n.create_subscription(FrontierArray, "frontiers", self._keep_last(self.frontiers),
+                              qos.LATCHED)
+        n.create_subscription(MemoryEntryArray, "memory/entries", self._keep_last(self.entries),
+                              qos.LATCHED)
+        n.create_subscription(MarkerArray, "navigation/markers", self._keep_last(self.markers),
+                              qos.LATCHED)
+        n.create_subscription(PoseStamped, "pose", self.poses.append, qos.SENSOR_SUB_RELIABLE)
+        self.reset = n.create_client(SimReset, "sim/reset")
+        self.evaluate = n.create_client(EvaluateStop, "evaluation/evaluate_stop")
+        self.request = n.create_client(RequestGoal, "navigation/request_goal")
+        self.cancel = n.create_client(Trigger, "navigation/cancel")
+        self.clear_map = n.create_client(Trigger, "map/clear")
+        self.clear_memory = n.create_client(MemoryStore, "memory/clear")
+
+    @staticmethod
+    def _keep_last(box: list[Any]) -> Callable[[Any], None]:
+        def keep(msg: Any) -> None:
+            box[:] = [msg]
+        return keep
+
+    def close(self) -> None:
+        """Destroy the node and shut the private context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
+        """Spin until ``predicate`` holds; MissionError naming ``what`` after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise MissionError(f"timed out after {timeout:.0f} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
+        """Call a service and return its response."""
+        self.wait(client.service_is_ready, timeout, f"service {client.srv_name}")
+        future = client.call_async(request)
+        self.wait(future.done, timeout, f"an answer from {client.srv_name}")
+        return future.result()
+
+    def wait_ready(self, timeout: float) -> None:
+        """Every service the mission uses is up."""
+        for client in (self.reset, self.evaluate, self.request, self.clear_map,
+                       self.clear_memory):
+            self.wait(client.service_is_ready, timeout, f"service {client.srv_name}")
+
+    def wait_frame(self, stamp_ns: int, timeout: float) -> None:
+        """Map, frontiers and memory have integrated the frame of ``stamp_ns``."""
+        def caught_up() -> bool:
+            return all(box and stamp_to_ns(box[-1].header.stamp) >= stamp_ns
+                       for box in (self.maps, self.frontiers, self.entries))
+        self.wait(caught_up, timeout, "map, frontiers and memory of the start frame")
+
+    def start_group(self, world_seed: int, floor: int, timeout: float) -> None:
+        """A new episode group: empty map and memory, world loaded, robot at its start."""
+        for client, request in ((self.clear_map, Trigger.Request()),
+                                (self.clear_memory, MemoryStore.Request())):
+            answer = self.call(client, request, timeout)
+            if not answer.success:
+                raise MissionError(f"{client.srv_name}: {answer.message}")
+        self._reset(SimReset.Request(world_seed=world_seed, floor=floor), timeout)
+
+    def continue_group(self, world_seed: int, floor: int, timeout: float) -> None:
+        """The next goal of the group starts where the last ended (the paper's protocol);
+        the reset only restarts the simulator's path length at the same pose."""
+        self.wait(lambda: bool(self.poses), timeout, "the robot pose")
+        p = self.poses[-1].pose
+        yaw = 2.0 * math.atan2(p.orientation.z, p.orientation.w)
+        self._reset(SimReset.Request(world_seed=world_seed, floor=floor, use_start=True,
+                                     start_x=p.position.x, start_y=p.position.y,
+                                     start_yaw=yaw), timeout)
+
+    def _reset(self, request: SimReset.Request, timeout: float) -> None:
+        answer = self.call(self.reset, request, timeout)
+        if not answer.success:
+            raise MissionError(f"sim/reset: {answer.message}")
+        self.poses.clear()
+        self.wait_frame(stamp_to_ns(answer.stamp), timeout)
+
+    def run_goal(self, record: GoalRecord, group: str, timeout: float) -> GoalRecord:
+        """Request one goal, wait for its end on the status topic, evaluate the STOP."""
+        start = time.monotonic()
+        if record.category is not None:
+            before = self.call(self.evaluate, EvaluateStop.Request(category=record.category))
+            record.shortest = before.geodesic_distance if before.success else math.inf
+        answer = self.call(self.request, RequestGoal.Request(goal=record.goal, group=group))
+        if not answer.accepted:
+            raise MissionError(f"goal {record.goal!r} refused: {answer.reason}")
+        record.goal_id = answer.goal_id
+
+        def done() -> bool:
+            last = self.status[-1] if self.status else None
+            return bool(last and last.goal_id == answer.goal_id
+                        and last.state == NavigationStatus.STATE_DONE)
+        try:
+            self.wait(done, timeout, f"goal {record.goal!r} to finish")
+        except MissionError:
+            self.call(self.cancel, Trigger.Request())
+            raise
+        final = self.status[-1]
+        record.seconds = time.monotonic() - start
+        record.outcome, record.message = final.outcome, final.message
+        record.steps, record.memory_used = int(final.steps), bool(final.memory_used)
+        record.candidates_tried = int(final.candidates_tried)
+        record.frontiers_tried = int(final.frontiers_tried)
+        # The last frame's pose, map and memory (all published before the status).
+        self.executor.spin_once(timeout_sec=0.2)
+        record.trajectory = [(m.pose.position.x, m.pose.position.y) for m in self.poses]
+        if record.category is not None:
+            after = self.call(self.evaluate, EvaluateStop.Request(category=record.category))
+            record.travelled = after.path_length
+            record.success = final.outcome == "stopped" and after.within_success_distance
+            record.spl = (spl(record.success, record.shortest, record.travelled)
+                          if math.isfinite(record.shortest) else 0.0)
+        self._snapshot(record)
+        return record
+
+    def _snapshot(self, record: GoalRecord) -> None:
+        if self.maps:
+            record.occupancy = msg_to_occupancy(self.maps[-1])
+        if self.frontiers:
+            record.frontiers = [(f.position.x, f.position.y)
+                                for f in self.frontiers[-1].frontiers]
+        if self.entries:
+            record.entries = [
+                {"id": int(e.id), "label": e.label, "confidence": float(e.confidence),
+                 "position": [e.position.x, e.position.y, e.position.z],
+                 "observations": int(e.observations), "scene_key": e.scene_key}
+                for e in self.entries[-1].entries
+            ]
+        for array in self.markers:
+            for m in array.markers:
+                if m.ns == "target" and m.action == m.ADD:
+                    record.target = (m.pose.position.x, m.pose.position.y)
+

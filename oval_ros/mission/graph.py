@@ -1,0 +1,77 @@
+"""Start and stop the node graph as separate processes, each with its own log (no ROS)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+NODES = ("sim_bridge", "auto_labeller", "mapping", "memory", "navigation")
+
+
+def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
+    """The environment every process of a mission runs with: localhost-only discovery, a
+    private domain, a writable log folder and the Fast DDS profile for big images."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_LOG_DIR"] = str(log_dir)
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    profile = Path(sys.prefix) / "share" / "oval_ros" / "config" / "dds" / "fastdds_localhost.xml"
+    if profile.is_file():
+        env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
+    return env
+
+
+def executable(name: str) -> str:
+    """Where ``ros2 run oval_ros <name>`` looks, else the console script on PATH."""
+    path = Path(sys.prefix) / "lib" / "oval_ros" / name
+    if path.exists():
+        return str(path)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f"executable {name!r} not found; run ./scripts/setup.sh")
+    return found
+
+
+@dataclass
+class NodeGraph:
+    """The five processes; ``parameters[node]`` holds ``name:=value`` overrides."""
+
+    env: dict[str, str]
+    log_dir: Path
+    parameters: dict[str, list[str]] = field(default_factory=dict)
+    procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+
+    def start(self) -> None:
+        """Start every node with its parameters; stdout/stderr go to <log_dir>/<node>.log."""
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for name in NODES:
+            cmd = [executable(name), "--ros-args"]
+            for assignment in self.parameters.get(name, []):
+                cmd += ["-p", assignment]
+            log = (self.log_dir / f"{name}.log").open("wb")
+            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                env=self.env, start_new_session=True)
+
+    def dead(self) -> list[str]:
+        """Nodes that have exited."""
+        return [n for n, p in self.procs.items() if p.poll() is not None]
+
+    def stop(self, timeout: float = 10.0) -> dict[str, int]:
+        """SIGINT every node (their clean shutdown path), SIGKILL what outlives timeout."""
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        codes: dict[str, int] = {}
+        for name, proc in self.procs.items():
+            try:
+                codes[name] = proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes[name] = proc.wait()
+        return codes
