@@ -117,14 +117,18 @@ class SimBridge(Node):
     ) -> SimReset.Response:
         episode: Episode | None
         try:
-            if request.episode_file:
+            if request.keep_pose:
+                self.session.restart_here()
+                episode = None
+            elif request.episode_file:
                 episode = self.session.reset_episode(request.episode_file, request.episode_id)
             else:
                 start = (
                     (request.start_x, request.start_y, request.start_yaw)
                     if request.use_start else None
                 )
-                episode = self.session.reset_world(request.world_seed, request.floor, start)
+                self.session.reset_world(request.world_seed, request.floor, start)
+                episode = None
         except (ValueError, RuntimeError, OSError, KeyError) as err:
             response.success, response.message = False, f"reset refused: {err}"
             self.get_logger().warn(response.message)

@@ -7,7 +7,7 @@ time advances) are unit-testable and shared with the benchmark's bare-rate compa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from oval_ros.actions import Action
@@ -71,6 +71,12 @@ class SimSession:
         self._place(world, start, floor)
         self._started(None)
 
+    def restart_here(self) -> None:
+        """Restart the episode at the robot's exact current pose (lifelong continuation)."""
+        sim = self._require()
+        pose = sim.pose
+        self.start_in(sim.world, (pose.x, pose.y, pose.yaw), pose.floor)
+
     def _place(self, world: World, start: tuple[float, float, float], floor: int) -> None:
         """Load ``world`` (reusing the current one if equal) and put the robot at ``start``;
         on a refused pose the previous world and pose stay as they were."""
@@ -104,26 +110,17 @@ class SimSession:
 
     def reset_world(
         self, world_seed: int, floor: int, start: tuple[float, float, float] | None
-    ) -> Episode | None:
+    ) -> None:
         """Load a generated world; without ``start`` the robot goes to a seeded free spot."""
         world = generate_world(world_seed)
         if floor not in {f.index for f in world.floors}:
             raise ValueError(f"world {world_seed} has no floor {floor}")
         if start is None:
-            # A seeded episode start: a free, reachable cell of that floor.
-            candidates = [
-                e for e in generate_objectnav_episodes(world, 8, world_seed) if e.floor == floor
-            ]
-            if not candidates:
-                raise ValueError(f"no free start found on floor {floor} of world {world_seed}")
-            episode = candidates[0]
-            start = (episode.start_xyz[0], episode.start_xyz[1], episode.start_yaw)
-        else:
-            episode = None
+            start = default_start(world, floor, world_seed)
         if not all(math.isfinite(v) for v in start):
             raise ValueError("start pose must be finite")
         self._place(world, start, floor)
-        return self._started(episode)
+        self._started(None)
 
     def _started(self, episode: Episode | None) -> Episode | None:
         self.episode = episode
@@ -160,6 +157,11 @@ class SimSession:
         return StopEvaluation(within, geodesic, sim.path_length)
 
 
-def with_resolution(config: SimConfig, width: int, height: int) -> SimConfig:
-    """A copy of ``config`` at another resolution (validated by SimConfig)."""
-    return replace(config, width=width, height=height)
+def default_start(world: World, floor: int, seed: int) -> tuple[float, float, float]:
+    """A seeded free, reachable start (x, y, yaw) on ``floor``: where ``sim/reset`` without a
+    start pose puts the robot (the start of a seeded episode of that floor)."""
+    for episode in generate_objectnav_episodes(world, 8, seed):
+        if episode.floor == floor:
+            return (episode.start_xyz[0], episode.start_xyz[1], episode.start_yaw)
+    raise ValueError(f"no free start found on floor {floor} of world {world.name}")
+

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import subprocess
@@ -20,10 +21,26 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "61")
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oval_ros_log_"))
+# Nodes' default files (the memory database) go to a scratch ROS_HOME, not the user's.
+os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="oval_ros_home_")
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 # Fast heartbeats for big reliable images (see config/dds/fastdds_localhost.xml).
 os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                       str(ROOT / "config" / "dds" / "fastdds_localhost.xml"))
+
+
+_BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+_domains = itertools.count()
+
+
+@pytest.fixture(autouse=True)
+def private_domain() -> Iterator[int]:
+    """Each test on its own ROS domain (within 0..101): endpoints of an earlier test's
+    processes, still in the discovery cache, can never be mistaken for this test's."""
+    domain = _BASE_DOMAIN + next(_domains) % max(1, 102 - _BASE_DOMAIN)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    yield domain
+    os.environ["ROS_DOMAIN_ID"] = str(_BASE_DOMAIN)
 
 
 def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[], None]) -> bool:

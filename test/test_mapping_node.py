@@ -8,10 +8,10 @@ import numpy as np
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
+from oval_interfaces.msg import FrontierArray
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
-from oval_interfaces.msg import FrontierArray
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.ros_convert import (
@@ -47,7 +47,8 @@ def publish_frame(pubs: dict, t: float, depth: np.ndarray, encoding: str = "32FC
 
 
 def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Probe) -> None:
-    proc = processes.start([executable("mapping")], "mapping")
+    proc = processes.start(
+        [executable("mapping"), "--ros-args", "-p", "reliable_sensors:=true"], "mapping")
     pubs = {
         "depth": probe.node.create_publisher(Image, "camera/depth/image_raw", qos.SENSOR_PUB),
         "info": probe.node.create_publisher(CameraInfo, "camera/camera_info", qos.SENSOR_PUB),
@@ -71,7 +72,7 @@ def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Pr
     data = np.asarray(grid.data, dtype=np.int8).reshape(grid.info.height, grid.info.width)
     assert (data == 100).sum() > 20 and (data == 0).sum() > 100
     # Occupied cells lie on the wall line x = 2.0 m.
-    rows, cols = np.nonzero(data == 100)
+    _, cols = np.nonzero(data == 100)
     xs = grid.info.origin.position.x + (cols + 0.5) * grid.info.resolution
     assert np.all(np.abs(xs - 2.0) < 0.1)
     good = data.copy()

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
+from oval_interfaces.msg import Detection, Detections, MemoryEntryArray
+from oval_interfaces.srv import MemoryStore, QueryMemory, RemoveMemoryEntry
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
 
-from oval_interfaces.msg import Detection, Detections, MemoryEntryArray
-from oval_interfaces.srv import MemoryStore, QueryMemory, RemoveMemoryEntry
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.ros_convert import (

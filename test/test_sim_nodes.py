@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
-from sensor_msgs.msg import CameraInfo, Image
-
 from oval_interfaces.msg import Detections
 from oval_interfaces.srv import EvaluateStop, SimReset, SimStep
+from sensor_msgs.msg import CameraInfo, Image
+
 from oval_ros import qos
 from oval_ros.ros_convert import image_to_numpy, stamp_to_ns
 
@@ -20,11 +20,14 @@ from oval_ros.ros_convert import image_to_numpy, stamp_to_ns
 @pytest.fixture
 def sim_graph(processes: Processes) -> Processes:
     processes.start([executable("sim_bridge"), "--ros-args", "-p", "world_seed:=4"], "sim")
-    processes.start([executable("auto_labeller")], "labeller")
+    processes.start([executable("auto_labeller"), "--ros-args", "-p", "reliable_sensors:=true"],
+                    "labeller")
     return processes
 
 
-def latest(probe: Probe, cls: type, topic: str, profile: Any = qos.SENSOR_SUB) -> list[Any]:
+def latest(
+    probe: Probe, cls: type, topic: str, profile: Any = qos.SENSOR_SUB_RELIABLE
+) -> list[Any]:
     box: list[Any] = []
     probe.node.create_subscription(cls, topic, box.append, profile)
     return box

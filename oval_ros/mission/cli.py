@@ -60,8 +60,11 @@ def node_parameters(args: argparse.Namespace, out: Path) -> dict[str, list[str]]
     """Per-node parameter overrides: one world, reliable sensors (reproducible), one seed."""
     reliable = "reliable_sensors:=true"
     return {
+        # No frame before the mission's own reset: frame stamps (and with them the
+        # labeller's per-frame noise) then match an in-process run of the same seed.
         "sim_bridge": [f"world_seed:={args.world_seed}", f"floor:={args.floor}",
-                       f"width:={args.width}", f"height:={args.height}"],
+                       f"width:={args.width}", f"height:={args.height}",
+                       "load_on_start:=false"],
         "auto_labeller": [f"seed:={args.seed}", reliable],
         "mapping": [reliable],
         "memory": [reliable, f"db_path:={out / 'memory.sqlite'}",
@@ -107,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             if i == 0:
                 client.start_group(args.world_seed, args.floor, 120.0)
             else:
-                client.continue_group(args.world_seed, args.floor, 120.0)
+                client.continue_group(120.0)
             record = GoalRecord(i, goal, evaluation_category_of(goal))
             client.run_goal(record, group, args.goal_timeout)
             records.append(record)

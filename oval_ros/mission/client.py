@@ -10,7 +10,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import rclpy
 from geometry_msgs.msg import PoseStamped
@@ -118,11 +118,28 @@ class MissionClient:
         self.wait(future.done, timeout, f"an answer from {client.srv_name}")
         return future.result()
 
+    # Subscribers each stream must have before the first frame, or that frame is lost to
+    # a node whose subscription is not matched yet (the streams are volatile).
+    STREAM_READERS: ClassVar[dict[str, int]] = {
+        "camera/depth/image_raw": 3,  # auto_labeller, mapping, memory
+        "camera/segmentation/image_raw": 1,  # auto_labeller
+        "camera/color/image_raw": 1,  # memory
+        "camera/camera_info": 3,  # mapping, memory, navigation
+        "camera/pose": 3,  # mapping, memory, navigation
+        "detections": 2,  # memory, navigation
+    }
+
     def wait_ready(self, timeout: float) -> None:
-        """Every service the mission uses is up."""
+        """Every service the mission uses is up and every stream has all its readers."""
         for client in (self.reset, self.evaluate, self.request, self.clear_map,
                        self.clear_memory):
             self.wait(client.service_is_ready, timeout, f"service {client.srv_name}")
+        for topic, readers in self.STREAM_READERS.items():
+            self.wait(self._has_readers(topic, readers), timeout,
+                      f"{readers} subscribers of {topic}")
+
+    def _has_readers(self, topic: str, readers: int) -> Callable[[], bool]:
+        return lambda: self.node.count_subscribers(topic) >= readers
 
     def wait_frame(self, stamp_ns: int, timeout: float) -> None:
         """Map, frontiers and memory have integrated the frame of ``stamp_ns``."""
@@ -140,15 +157,10 @@ class MissionClient:
                 raise MissionError(f"{client.srv_name}: {answer.message}")
         self._reset(SimReset.Request(world_seed=world_seed, floor=floor), timeout)
 
-    def continue_group(self, world_seed: int, floor: int, timeout: float) -> None:
+    def continue_group(self, timeout: float) -> None:
         """The next goal of the group starts where the last ended (the paper's protocol);
-        the reset only restarts the simulator's path length at the same pose."""
-        self.wait(lambda: bool(self.poses), timeout, "the robot pose")
-        p = self.poses[-1].pose
-        yaw = 2.0 * math.atan2(p.orientation.z, p.orientation.w)
-        self._reset(SimReset.Request(world_seed=world_seed, floor=floor, use_start=True,
-                                     start_x=p.position.x, start_y=p.position.y,
-                                     start_yaw=yaw), timeout)
+        the reset keeps the robot's exact pose and only restarts the path length."""
+        self._reset(SimReset.Request(keep_pose=True), timeout)
 
     def _reset(self, request: SimReset.Request, timeout: float) -> None:
         answer = self.call(self.reset, request, timeout)

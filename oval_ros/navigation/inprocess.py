@@ -125,10 +125,12 @@ class InProcessSystem:
         if start is None:
             if fresh and self.episodes == 0:
                 raise ValueError("the first goal needs a start pose")
+            self.session.restart_here()
             pose = self.sim.pose
             start = (pose.x, pose.y, pose.yaw)
             floor = pose.floor
-        self.session.start_in(self.world, start, floor)
+        else:
+            self.session.start_in(self.world, start, floor)
         agent = OvalAgent(self.config.agent, self.view, self.lifelong,
                           seed=episode_seed(self.seed, self.episodes), table=self.table,
                           endpoint=self.endpoint)

@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detections, MemoryEntryArray
 from oval_interfaces.srv import MemoryStore as MemoryStoreSrv
 from oval_interfaces.srv import QueryMemory, RemoveMemoryEntry
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
-from builtin_interfaces.msg import Time
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -125,10 +125,12 @@ class MemoryNode(Node):
 
     def _synonym_layers(self) -> list[SynonymLayer]:
         layers: list[SynonymLayer] = []
-        if declare(self, "use_wordnet", False, "add WordNet synonyms when the lexicon does "
-                   "not know a goal (needs nltk + Debian wordnet-base)", read_only=True):
-            wn_dir = declare(self, "wordnet_dir", "", "prepared WordNet directory ('' = "
-                             "$NLTK_DATA/corpora/wordnet)", read_only=True)
+        use_wordnet = declare(self, "use_wordnet", False, "add WordNet synonyms when the "
+                              "lexicon does not know a goal (needs nltk + Debian "
+                              "wordnet-base)", read_only=True)
+        wn_dir = declare(self, "wordnet_dir", "", "prepared WordNet directory ('' = "
+                         "$NLTK_DATA/corpora/wordnet)", read_only=True)
+        if use_wordnet:
             layers.append(WordNetLayer(Path(wn_dir) if wn_dir else None))
         base_url = declare(self, "llm_base_url", "", "OpenAI-compatible endpoint for synonyms "
                            "('' = env OVAL_LLM_BASE_URL, or off)", read_only=True)
