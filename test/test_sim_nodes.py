@@ -99,3 +99,20 @@ def test_bad_requests_are_refused_without_state_change(
     unknown = probe.call(evaluate, EvaluateStop.Request(category="spaceship"))
     assert not unknown.success
     assert sim_graph.procs[0][0].poll() is None
+
+
+def test_step_before_reset_and_absurd_resolution_are_refused(
+    processes: Processes, probe: Probe
+) -> None:
+    processes.start([executable("sim_bridge"), "--ros-args", "-p", "load_on_start:=false"],
+                    "idle_sim")
+    step = probe.node.create_client(SimStep, "sim/step")
+    refused = probe.call(step, SimStep.Request(action=SimStep.Request.MOVE_FORWARD), 60)
+    assert not refused.success and "reset" in refused.message
+    reset = probe.node.create_client(SimReset, "sim/reset")
+    assert probe.call(reset, SimReset.Request(world_seed=4)).success
+    assert probe.call(step, SimStep.Request(action=SimStep.Request.TURN_LEFT)).success
+    absurd = processes.start([executable("sim_bridge"), "--ros-args", "-p", "width:=100000"],
+                             "absurd_sim")
+    assert absurd.wait(timeout=60) != 0
+    assert "width" in processes.log_text("absurd_sim")

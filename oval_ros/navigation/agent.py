@@ -129,8 +129,10 @@ class OvalAgent:
         self._target: Target | None = None
         self._candidates_tried = 0
         self._frontiers_tried = 0
-        # Which branch of Algorithm 1 the episode is in (for status reports).
+        # Which branch of Algorithm 1 the episode is in, and the path being followed
+        # (for status reports and markers only).
         self.phase = "idle"
+        self._follower: PathFollower | None = None
         self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
 
     # --- Algorithm 1 ----------------------------------------------------------------------
@@ -159,6 +161,11 @@ class OvalAgent:
     def progress(self) -> tuple[str, Target | None, int, int]:
         """(phase, current target, candidates tried, frontier trips) of the running episode."""
         return self.phase, self._target, self._candidates_tried, self._frontiers_tried
+
+    def current_path(self) -> list[tuple[float, float]]:
+        """Waypoints (x, y) of the path being followed (empty when none)."""
+        path = self._follower.path if self._follower is not None else None
+        return [] if path is None else [(float(x), float(y)) for x, y in path.points]
 
     def _look_around(self) -> Steps:
         """Turn 360° in place (12 × 30°), letting mapping and memory see all around."""
@@ -281,6 +288,7 @@ class OvalAgent:
         """Follow a planned path to a point (or to within ``radius`` of it), replanning when
         the path is blocked on the current map or a forward move bumped into something."""
         follower = PathFollower(self.config.follower)
+        self._follower = follower
         for _ in range(self.config.target_step_cap):
             if watch is not None and any(c.id not in watch for c in self._untried_candidates()):
                 return GoResult.INTERRUPTED

@@ -448,13 +448,20 @@ class NavigationNode(Node):
                 msg.steps = run.outcome.steps
             elif goal.agent is not None:
                 _, target, msg.candidates_tried, msg.frontiers_tried = goal.agent.progress()
-                self._publish_target(msg.header, target)
+                self._publish_markers(msg.header, target, goal.agent.current_path())
         self._last_status = msg
         self._pub_status.publish(msg)
 
-    def _publish_target(self, header: Header, target: Any) -> None:
-        markers = MarkerArray(markers=[Marker(header=header, ns="target",
-                                              action=Marker.DELETEALL)])
+    def _publish_markers(self, header: Header, target: Any,
+                         path: list[tuple[float, float]]) -> None:
+        markers = MarkerArray(markers=[Marker(header=header, action=Marker.DELETEALL)])
+        if len(path) > 1:
+            line = Marker(header=header, ns="path", id=0, type=Marker.LINE_STRIP,
+                          action=Marker.ADD, color=ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9))
+            line.pose.orientation.w = 1.0
+            line.scale.x = 0.04
+            line.points = [Point(x=x, y=y, z=0.02) for x, y in path]
+            markers.markers.append(line)
         if target is not None:
             m = Marker(header=header, ns="target", id=0, type=Marker.CYLINDER,
                        action=Marker.ADD)
