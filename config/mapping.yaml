@@ -10,10 +10,10 @@
     robot_radius: 0.18                # inflation radius (m)
     speck_max_area: 0.1               # enclosed unexplored blobs absorbed (m^2)
     frontier_dbscan_eps: 0.15         # DBSCAN eps (m)
-    frontier_dbscan_min_samples: 3
+    frontier_dbscan_min_samples: 3# DBSCAN min_samples
     frontier_min_cluster_cells: 8     # smaller frontier clusters are dropped
     camera_height: 0.88               # floor_z = camera z - camera_height (m)
     max_speed: 2.0                    # faster implied motion = pose jump, dropped (m/s)
     jump_slack: 0.3                   # always-accepted motion between frames (m)
-    map_frame: map
+    map_frame: map                # frame of the published map
     reliable_sensors: false   # true: reliable sensor subscriptions (reproducible runs)

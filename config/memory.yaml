@@ -13,13 +13,13 @@
     buffer_size: 5                # image crops per entry (N)
     crop_max_side: 128            # crop size (px)
     feature_method: sift          # sift or orb
-    use_feature_matching: true
+    use_feature_matching: true    # SIFT/ORB matching in the ambiguous band
     db_path: ""                   # "" = $ROS_HOME/oval/memory.sqlite
     scene_key: default            # scene/floor group loaded at start-up
-    map_frame: map
+    map_frame: map                # frame of entry positions
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     use_wordnet: false            # WordNet layer (nltk + Debian wordnet-base)
     wordnet_dir: ""               # "" = $NLTK_DATA/corpora/wordnet
     llm_base_url: ""              # OpenAI-compatible synonyms endpoint ("" = env or off)
-    llm_model: ""
-    llm_timeout: 5.0
+    llm_model: ""                 # model name ("" = env OVAL_LLM_MODEL); key only from env OVAL_LLM_API_KEY
+    llm_timeout: 5.0              # endpoint timeout (s); on failure the lower layers answer

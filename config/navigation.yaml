@@ -6,7 +6,7 @@
     sync_timeout: 10.0            # wait this long for map/frontiers/memory of a frame (s)
     step_timeout: 30.0            # sim/step answer timeout (s)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
-    map_frame: map
+    map_frame: map                # frame of map and poses
     map_resolution: 0.05          # the mapping node's cell size (m)
     robot_radius: 0.18            # inflation radius for planning (m)
     a_d: 1.0                      # frontier score o_d + o_s + o_f (paper constants)
@@ -16,20 +16,20 @@
     sigma_s: 1.0
     sigma_f: 1.0
     d_th: 5.0                     # o_d is 0 beyond this distance (m)
-    use_distance: true
+    use_distance: true            # ablation switches, one per score term
     use_semantic: true
     use_footprint: true
     frontier_choice: argmax       # argmax (repeatable) or softmax (seeded)
-    softmax_temperature: 0.1
+    softmax_temperature: 0.1      # temperature of the softmax choice
     vlm_base_url: ""              # OpenAI-compatible vision endpoint for phi ("" = env)
-    vlm_model: ""
-    vlm_timeout: 30.0
+    vlm_model: ""                 # vision model ("" = env OVAL_VLM_MODEL); key only from env OVAL_VLM_API_KEY
+    vlm_timeout: 30.0             # endpoint timeout (s); on failure phi comes from detections
     max_steps: 500                # step budget per goal (paper)
     look_around_turns: 12         # 12 x 30 deg
     goal_radius: 0.7              # candidate reached within this distance (m)
     target_step_cap: 150          # steps before a target is given up
     frontier_policy: score        # score (OVAL) or nearest
-    use_verification: true
+    use_verification: true        # turn 360 deg and verify before STOP (ablation switch)
     omega: 0.5                    # S = omega*phi + (1 - omega)*C (paper)
     verify_threshold: 0.4         # STOP iff S >= this
-    use_vision_endpoint: false
+    use_vision_endpoint: false    # phi from the vision endpoint instead of detections
