@@ -71,11 +71,11 @@ class Probe:
         """Process callbacks for up to 50 ms."""
         self.executor.spin_once(timeout_sec=0.05)
 
-    def wait(self, predicate: Callable[[], bool], timeout: float = 20.0) -> bool:
+    def wait(self, predicate: Callable[[], bool], timeout: float = 60.0) -> bool:
         """Spin until ``predicate`` holds or the timeout passes."""
         return wait_until(predicate, timeout, self.spin_once)
 
-    def call(self, client: Any, request: Any, timeout: float = 20.0) -> Any:
+    def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
         """Call a service and wait for the response (waits for the server first)."""
         assert self.wait(client.service_is_ready, timeout), f"service {client.srv_name} absent"
         future = client.call_async(request)

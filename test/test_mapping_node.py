@@ -76,7 +76,9 @@ def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Pr
     xs = grid.info.origin.position.x + (cols + 0.5) * grid.info.resolution
     assert np.all(np.abs(xs - 2.0) < 0.1)
     good = data.copy()
-    n_maps = len(maps)
+
+    def stamps() -> set[float]:
+        return {m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in maps}
 
     # Bad input: NaN/inf/negative depth, wrong encoding, size mismatch, pose jump.
     junk = np.full((INTR.height, INTR.width), np.nan, np.float32)
@@ -85,12 +87,11 @@ def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Pr
     publish_frame(pubs, 10.0, junk, encoding="mono16")
     small = CameraIntrinsics.from_hfov(80, 60, math.radians(79.0))
     publish_frame(pubs, 10.25, wall_depth(2.0), info=small)
-    probe.wait(lambda: False, 1.5)
-    assert proc.poll() is None
-    assert len(maps) == n_maps, "a malformed frame must not produce a map"
     # NaN / negative depth is valid input (no returns): the map stays consistent.
     publish_frame(pubs, 10.5, junk)
-    assert probe.wait(lambda: len(maps) > n_maps, 10)
+    assert probe.wait(lambda: 10.5 in stamps(), 60)
+    assert proc.poll() is None
+    assert not {10.0, 10.25} & stamps(), "a malformed frame must not produce a map"
     after = np.asarray(maps[-1].data, dtype=np.int8).reshape(
         maps[-1].info.height, maps[-1].info.width)
     assert (after == 100).sum() >= (good == 100).sum()

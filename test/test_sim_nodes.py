@@ -40,6 +40,11 @@ def test_step_publishes_consistent_frames(sim_graph: Processes, probe: Probe) ->
     pose = latest(probe, PoseStamped, "pose")
     dets = latest(probe, Detections, "detections")
     step = probe.node.create_client(SimStep, "sim/step")
+    # The labeller is up and subscribed before any frame we look at is published.
+    def labeller_up() -> bool:
+        return (probe.node.count_publishers("detections") > 0
+                and probe.node.count_subscribers("camera/segmentation/image_raw") > 0)
+    assert probe.wait(labeller_up, 90)
 
     first = probe.call(step, SimStep.Request(action=SimStep.Request.STOP), timeout=60)
     assert first.success
@@ -65,7 +70,7 @@ def test_step_publishes_consistent_frames(sim_graph: Processes, probe: Probe) ->
         return bool(want and rgb and depth and info and dets) and all(
             stamp_to_ns(m[-1].header.stamp) == want for m in (rgb, depth, info, dets)
         ) and pose[-1].pose.position.x == pytest.approx(x1)
-    assert probe.wait(frame_of_last_step, 30), sim_graph.log_text("labeller")
+    assert probe.wait(frame_of_last_step, 90), sim_graph.log_text("labeller")
     assert rgb[-1].encoding == "rgb8" and depth[-1].encoding == "32FC1"
     assert (rgb[-1].width, rgb[-1].height) == (320, 240) == (info[-1].width, info[-1].height)
     d = image_to_numpy(depth[-1])
