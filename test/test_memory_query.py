@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from oval_ros.memory.entry import MemoryEntry
-from oval_ros.memory.kmp import contains_words, kmp_contains, kmp_find_all, prefix_function
+from oval_ros.memory.kmp import kmp_contains, kmp_find_all, names_head, prefix_function
 from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, query, rank_entries
 from oval_ros.memory.synonyms import SynonymProvider
@@ -40,7 +40,9 @@ def test_kmp_refuses_empty_pattern() -> None:
     ("text", "pattern", "expected"),
     [
         ("green desk", "desk", True),
-        ("desk lamp", "desk", True),
+        ("desk lamp", "desk", False),  # a lamp
+        ("tv remote", "tv", False),  # a remote
+        ("tv remote", "remote", True),
         ("cupboard", "cup", False),
         ("tvstand", "tv", False),
         ("flat screen tv", "tv", True),
@@ -48,11 +50,12 @@ def test_kmp_refuses_empty_pattern() -> None:
         ("coffee table", "table", True),
         ("coffee table", "ee t", False),
         ("teacup cup", "cup", True),  # the second occurrence is on boundaries
+        ("cup teacup", "cup", False),
         ("desk", "green desk", False),
     ],
 )
-def test_contains_words(text: str, pattern: str, expected: bool) -> None:
-    assert contains_words(text, pattern) is expected
+def test_names_head(text: str, pattern: str, expected: bool) -> None:
+    assert names_head(text, pattern) is expected
 
 
 def make(entry_id: int, label: str, conf: float = 0.5, x: float = 0.0) -> MemoryEntry:
@@ -86,8 +89,7 @@ def test_query_on_word_boundaries(
     index, entries = memory
     assert labels_of(query("desk", [], index, entries, pre).entries) == ["desk", "green desk"]
     assert labels_of(query("Cups", [], index, entries, pre).entries) == ["cup"]
-    assert labels_of(query("TV", [], index, entries, pre).entries) == [
-        "tv stand", "flat screen tv"]
+    assert labels_of(query("TV", [], index, entries, pre).entries) == ["flat screen tv"]
 
 
 def test_query_with_lexicon_synonyms(

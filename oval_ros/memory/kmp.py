@@ -41,15 +41,20 @@ def kmp_contains(text: str, pattern: str) -> bool:
     return pattern == "" or next(kmp_find_all(text, pattern), None) is not None
 
 
-def contains_words(text: str, pattern: str, pi: list[int] | None = None) -> bool:
-    """Whether pattern occurs in text on word boundaries (space-separated words).
+def names_head(text: str, pattern: str, pi: list[int] | None = None) -> bool:
+    """Whether ``pattern`` is the head of the label ``text``: a KMP occurrence on word
+    boundaries that ends the label (English compounds put the head noun last).
 
-    "desk" is in "green desk", "flat screen tv" holds "tv", but "cupboard" does not
-    hold "cup" nor "tvstand" "tv".
+    "desk" names "green desk" and "flat screen tv" names a tv, but "desk lamp" is a lamp,
+    "tv remote" a remote and "tv stand" a stand; "cupboard" does not hold "cup". The
+    paper matches any substring; requiring the head keeps its "desk" -> "green desk"
+    example and stops a goal from matching the objects it only qualifies.
     """
     n, m = len(text), len(pattern)
-    for start in kmp_find_all(text, pattern, pi):
-        end = start + m
-        if (start == 0 or text[start - 1] == " ") and (end == n or text[end] == " "):
+    if n < m:
+        return False
+    start = n - m
+    for found in kmp_find_all(text, pattern, pi):
+        if found == start and (start == 0 or text[start - 1] == " "):
             return True
     return False

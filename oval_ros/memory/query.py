@@ -1,9 +1,11 @@
 """Goal query over the memory: KMP on word boundaries, ranked by confidence then distance.
 
 An entry matches a query when the goal G or one of its synonyms Ḡ, normalised like labels,
-occurs in the entry's normalised label S on word boundaries (paper §III-D: "desk" finds
-"green desk"; here "cup" does not find "cupboard"). A term that is refused by the label
-pre-processor (empty, too long, junk such as "wall") is not searched and is reported.
+occurs in the entry's normalised label S on word boundaries as its head, i.e. at its end
+(paper §III-D: "desk" finds "green desk"; here "cup" does not find "cupboard" and "tv"
+does not find "tv remote", see :func:`oval_ros.memory.kmp.names_head`). A term that is
+refused by the label pre-processor (empty, too long, junk such as "wall") is not searched
+and is reported.
 
 Speed: :class:`LabelIndex` keeps label → entry ids and word → labels, so a term is run
 through KMP only against the distinct labels holding its first word, and remembers each
@@ -17,7 +19,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from oval_ros.memory.entry import MemoryEntry
-from oval_ros.memory.kmp import contains_words, prefix_function
+from oval_ros.memory.kmp import names_head, prefix_function
 from oval_ros.memory.preprocess import LabelPreprocessor
 
 
@@ -61,7 +63,7 @@ class LabelIndex:
                     del self.labels_by_word[word]
 
     def matching_ids(self, term: str) -> set[int]:
-        """Ids of entries whose label holds ``term`` on word boundaries (KMP-verified)."""
+        """Ids of entries whose label has ``term`` as its head (KMP-verified)."""
         words = term.split()
         if not words:
             return set()
@@ -71,7 +73,7 @@ class LabelIndex:
             key = (term, label)
             hit = self._cache.get(key)
             if hit is None:
-                hit = self._cache[key] = contains_words(label, term, pi)
+                hit = self._cache[key] = names_head(label, term, pi)
             if hit:
                 found |= self.ids_by_label[label]
         return found
@@ -115,7 +117,7 @@ def query(
     preprocessor: LabelPreprocessor,
     position: Sequence[float] | None = None,
 ) -> QueryResult:
-    """Entries matching G or any of Ḡ on word boundaries, ranked by :func:`rank_entries`."""
+    """Entries whose label has G or any of Ḡ as its head, ranked by :func:`rank_entries`."""
     terms, rejected = query_terms(goal, synonyms, preprocessor)
     ids: set[int] = set()
     for term in terms:

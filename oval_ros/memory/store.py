@@ -174,7 +174,7 @@ class MemoryStore:
     def query(
         self, goal: str, synonyms: Iterable[str] = (), position: Sequence[float] | None = None
     ) -> QueryResult:
-        """Entries whose label holds the goal or a synonym on word boundaries, best first."""
+        """Entries whose label has the goal or a synonym as its head, best first."""
         return query(goal, synonyms, self._index, self._entries, self.preprocessor, position)
 
     def _add(self, entry: MemoryEntry) -> None:

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from oval_ros.detections import Detection
-from oval_ros.memory.kmp import contains_words
+from oval_ros.memory.kmp import names_head
 from oval_ros.memory.preprocess import normalise_label
 from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointConfig
 
@@ -78,9 +78,9 @@ def goal_terms(goal: str, synonyms: Sequence[str]) -> list[str]:
 
 
 def label_matches(label: str, terms: Sequence[str]) -> bool:
-    """Whether a detection label holds any normalised term on word boundaries."""
+    """Whether a normalised term is the head of a detection label (as the memory query)."""
     norm = normalise_label(label)
-    return any(contains_words(norm, t) for t in terms)
+    return any(names_head(norm, t) for t in terms)
 
 
 def detection_weight(det: Detection, width: int, height: int, area_ref_fraction: float

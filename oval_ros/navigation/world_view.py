@@ -36,7 +36,7 @@ class WorldView(Protocol):
         ...
 
     def candidates(self, terms: Sequence[str]) -> list[Candidate]:
-        """Entries whose label holds a term (goal first, then synonyms) on word boundaries."""
+        """Entries whose label holds a term (goal first, then synonyms) as its head noun phrase."""
         ...
 
     def remembered_objects(self) -> list[RememberedObject]:
