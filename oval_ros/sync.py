@@ -8,17 +8,20 @@ one, or beyond ``max_pending`` stamps, are discarded and counted, so memory stay
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 
 class StampSynchronizer:
     """Collects items of ``streams`` and returns each complete same-stamp set once."""
 
-    def __init__(self, streams: tuple[str, ...], max_pending: int = 10) -> None:
+    def __init__(self, streams: tuple[str, ...], max_pending: int = 10,
+                 on_discard: Callable[[str], None] | None = None) -> None:
         if not streams or max_pending < 1:
             raise ValueError("need at least one stream and max_pending >= 1")
         self.streams = streams
         self.max_pending = max_pending
+        self.on_discard = on_discard
         self._pending: OrderedDict[int, dict[str, Any]] = OrderedDict()
         self.discarded = 0
         self._newest_done = -1
@@ -28,22 +31,28 @@ class StampSynchronizer:
         if stream not in self.streams:
             raise KeyError(f"unknown stream {stream!r}")
         if stamp_ns <= self._newest_done:
-            self.discarded += 1  # late: a newer set was already delivered
+            self._discard(f"{stream} at {stamp_ns} ns arrived after a newer complete frame")
             return None
         entry = self._pending.setdefault(stamp_ns, {})
         entry[stream] = item
         if len(entry) < len(self.streams):
             while len(self._pending) > self.max_pending:
-                self._pending.popitem(last=False)
-                self.discarded += 1
+                stamp, items = self._pending.popitem(last=False)
+                self._discard(f"frame {stamp} ns never completed (has {sorted(items)})")
             return None
         # Complete: deliver it and forget everything older (it can never complete in order).
         for stamp in [s for s in self._pending if s <= stamp_ns]:
             if stamp != stamp_ns:
-                self.discarded += 1
+                self._discard(f"frame {stamp} ns incomplete (has "
+                              f"{sorted(self._pending[stamp])}) when a newer one completed")
             del self._pending[stamp]
         self._newest_done = stamp_ns
         return entry
+
+    def _discard(self, why: str) -> None:
+        self.discarded += 1
+        if self.on_discard is not None:
+            self.on_discard(why)
 
     def reset(self) -> None:
         """Forget everything (after a world reset)."""

@@ -44,7 +44,8 @@ class AutoLabellerNode(Node):
         sensor_qos = qos.sensor_subscription(declare(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
             "runs) instead of best effort (REP 2003)", read_only=True))
-        self._sync = StampSynchronizer(("seg", "depth"))
+        self._sync = StampSynchronizer(
+            ("seg", "depth"), on_discard=lambda why: self.drops.drop("unmatched_stamp", why))
         self.drops = DropCounter(self)
         self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
         self.create_subscription(Image, "camera/segmentation/image_raw",

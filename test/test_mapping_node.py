@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.msg import FrontierArray
+from oval_interfaces.srv import MapFile
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
+from std_srvs.srv import Trigger
 
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
@@ -46,7 +49,9 @@ def publish_frame(pubs: dict, t: float, depth: np.ndarray, encoding: str = "32FC
     pubs["depth"].publish(image)
 
 
-def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Probe) -> None:
+def test_map_from_synthetic_frames_bad_input_and_files(
+    processes: Processes, probe: Probe, tmp_path: Path
+) -> None:
     proc = processes.start(
         [executable("mapping"), "--ros-args", "-p", "reliable_sensors:=true"], "mapping")
     pubs = {
@@ -96,3 +101,17 @@ def test_map_from_synthetic_frames_and_bad_input(processes: Processes, probe: Pr
         maps[-1].info.height, maps[-1].info.width)
     assert (after == 100).sum() >= (good == 100).sum()
     assert "dropped input" in processes.log_text("mapping")
+
+    # Save as Nav2 map_saver files, clear, load back: the same cells come back.
+    saved = np.asarray(maps[-1].data, dtype=np.int8)
+    save = probe.node.create_client(MapFile, "map/save")
+    answer = probe.call(save, MapFile.Request(path=str(tmp_path / "flat")))
+    assert answer.success, answer.message
+    assert (tmp_path / "flat.pgm").is_file() and (tmp_path / "flat.yaml").is_file()
+    assert probe.call(probe.node.create_client(Trigger, "map/clear"), Trigger.Request()).success
+    n = len(maps)
+    load = probe.node.create_client(MapFile, "map/load")
+    assert probe.call(load, MapFile.Request(path=str(tmp_path / "flat"))).success
+    assert probe.wait(lambda: len(maps) > n, 30)
+    assert np.array_equal(np.asarray(maps[-1].data, dtype=np.int8), saved)
+    assert not probe.call(load, MapFile.Request(path=str(tmp_path / "missing"))).success

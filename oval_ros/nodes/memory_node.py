@@ -98,7 +98,8 @@ class MemoryNode(Node):
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
             "runs) instead of best effort (REP 2003)", read_only=True))
         self.drops = DropCounter(self)
-        self._sync = StampSynchronizer(STREAMS)
+        self._sync = StampSynchronizer(
+            STREAMS, on_discard=lambda why: self.drops.drop("unmatched_stamp", why))
         # Stamp of the newest processed frame; zero until the first one (nothing seen yet).
         self._last_stamp = Time()
 
