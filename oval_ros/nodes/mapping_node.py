@@ -79,7 +79,8 @@ class MappingNode(Node):
             "runs) instead of best effort (REP 2003)", read_only=True))
         self.drops = DropCounter(self)
         self._sync = StampSynchronizer(
-            ("depth", "info", "pose"), on_discard=lambda why: self.drops.drop("unmatched_stamp", why))
+            ("depth", "info", "pose"),
+            on_discard=lambda why: self.drops.drop("unmatched_stamp", why))
         self._last_pose: tuple[int, np.ndarray] | None = None
 
         self._pub_map = self.create_publisher(OccupancyGrid, "map", qos.LATCHED)
