@@ -1,5 +1,8 @@
 # Entry points of the project. Every target sets up .venv first (a no-op when up to date).
 SHELL := /bin/bash
+# Discovery stays on this machine unless the caller says otherwise (scripts/env.sh also
+# sets a private ROS_DOMAIN_ID and a log directory for every target below).
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 ENV := source scripts/env.sh &&
 
 .PHONY: setup test lint mission benchmark-quick clean

@@ -4,6 +4,8 @@
 # installed non-editably (console scripts on PATH and in .venv/lib/oval_ros/ for ros2 run).
 # Each stage is skipped when its inputs have not changed, so a second run takes seconds.
 set -euo pipefail
+# Nothing here talks DDS, but any ROS import stays on this machine all the same.
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
 venv="${OVAL_VENV:-$root/.venv}"
