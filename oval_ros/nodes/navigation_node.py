@@ -95,7 +95,6 @@ class NavigationNode(Node):
         self._labels = LabelPreprocessor(LabelConfig(max_length=self._max_goal_length))
         self._goal: _Goal | None = None
         self._goals_started = 0
-        self._last_status = S(state=S.STATE_IDLE, state_name="idle")
         # Newest stamp (ns) of each input, detections and camera poses by stamp.
         self._stamps = {"map": -1, "frontiers": -1, "memory": -1}
         self._detections: dict[int, Detections] = {}
@@ -449,7 +448,6 @@ class NavigationNode(Node):
             elif goal.agent is not None:
                 _, target, msg.candidates_tried, msg.frontiers_tried = goal.agent.progress()
                 self._publish_markers(msg.header, target, goal.agent.current_path())
-        self._last_status = msg
         self._pub_status.publish(msg)
 
     def _publish_markers(self, header: Header, target: Any,
