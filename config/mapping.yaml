@@ -10,7 +10,7 @@
     robot_radius: 0.18                # inflation radius (m)
     speck_max_area: 0.1               # enclosed unexplored blobs absorbed (m^2)
     frontier_dbscan_eps: 0.15         # DBSCAN eps (m)
-    frontier_dbscan_min_samples: 3# DBSCAN min_samples
+    frontier_dbscan_min_samples: 3  # DBSCAN min_samples
     frontier_min_cluster_cells: 8     # smaller frontier clusters are dropped
     camera_height: 0.88               # floor_z = camera z - camera_height (m)
     max_speed: 2.0                    # faster implied motion = pose jump, dropped (m/s)

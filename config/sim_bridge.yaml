@@ -13,4 +13,4 @@
     load_on_start: true       # load world_seed at start-up (else wait for sim/reset)
     map_frame: map                # fixed frame of poses (REP 105)
     base_frame: base_link         # robot base frame (REP 105)
-    camera_frame: camera_color_optical_frame# optical frame of the images (REP 103, z forward)
+    camera_frame: camera_color_optical_frame  # optical frame of the images (REP 103, z forward)

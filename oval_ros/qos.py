@@ -14,11 +14,15 @@ from rclpy.qos import (
 # so they connect to reliable and best-effort publishers alike and never stall on loss.
 SENSOR_SUB = qos_profile_sensor_data
 
-# The same streams received reliably: for reproducible runs (the mission and the ROS-level
-# tests), where a dropped frame would make a ROS run differ from the in-process one.
-# Needs a reliable publisher (our sim_bridge and labeller publish reliably).
+# The same streams received reliably and transient-local: for reproducible runs (the
+# mission and the ROS-level tests), where a dropped frame would make a ROS run differ from
+# the in-process one; transient-local, so a reader matched just after a frame was sent
+# still gets it. Needs our publishers (reliable, transient-local).
 SENSOR_SUB_RELIABLE = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 
@@ -26,10 +30,14 @@ def sensor_subscription(reliable: bool) -> QoSProfile:
     """The sensor subscription profile a node's ``reliable_sensors`` parameter selects."""
     return SENSOR_SUB_RELIABLE if reliable else SENSOR_SUB
 
-# Publishers of sensor streams: reliable (the "system default" REP 2003 asks drivers for),
-# compatible with both reliable and best-effort subscribers.
+# Publishers of sensor streams: reliable (the "system default" REP 2003 asks drivers for)
+# and transient-local (the last frames wait for late readers), compatible with reliable and
+# best-effort, volatile and transient-local subscribers.
 SENSOR_PUB = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=5, reliability=ReliabilityPolicy.RELIABLE
+    history=HistoryPolicy.KEEP_LAST,
+    depth=5,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
 # Maps and "latest state" topics (map, explored area, frontiers, memory, status): reliable and
