@@ -234,13 +234,18 @@ class Dataset:
         )
 
 
+def draw_world_seeds(rng: np.random.Generator, count: int) -> list[int]:
+    """``count`` distinct world seeds drawn from ``rng`` (every dataset builder uses this)."""
+    return [int(s) for s in rng.choice(1_000_000, size=count, replace=False)]
+
+
 def generate_dataset(
     seed: int, worlds: int, episodes_per_world: int, config: EpisodeConfig | None = None
 ) -> Dataset:
     """Worlds from :func:`generate_world` with seeds drawn from ``seed``, their episodes,
     and the lifelong groups (world after world, so groups never mix scenes)."""
     rng = np.random.default_rng(seed)
-    world_seeds = [int(s) for s in rng.choice(1_000_000, size=worlds, replace=False)]
+    world_seeds = draw_world_seeds(rng, worlds)
     refs: list[WorldRef] = []
     episodes: list[Episode] = []
     for ws in world_seeds:

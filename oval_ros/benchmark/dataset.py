@@ -20,6 +20,7 @@ from sim_bridge.episodes import (
     Dataset,
     Group,
     WorldRef,
+    draw_world_seeds,
     generate_objectnav_episodes,
     make_lifelong_groups,
 )
@@ -48,7 +49,7 @@ def build_dataset(
     cfg = config or DatasetConfig()
     wanted = frozenset(goals) if goals else None
     rng = np.random.default_rng(seed)
-    world_seeds = [int(s) for s in rng.choice(1_000_000, size=worlds, replace=False)]
+    world_seeds = draw_world_seeds(rng, worlds)
     refs: list[WorldRef] = []
     groups: list[Group] = []
     for ws in world_seeds:
