@@ -95,7 +95,10 @@ def test_insert_query_remove_and_restart(
     log = processes.log_text("memory")
     assert "dropped input" in log
 
-    # Restart: the committed entry is back from SQLite.
+    # Restart: the committed entry is back from SQLite. The sensor publishers go first: they
+    # are transient-local, so a restarted node would otherwise re-ingest their last frame.
+    for pub in pubs.values():
+        probe.node.destroy_publisher(pub)
     processes.stop_all()
     start_memory(processes, db, "memory_again")
     query2 = probe.node.create_client(QueryMemory, "memory/query")
