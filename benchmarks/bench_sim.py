@@ -17,7 +17,7 @@ import pybullet as p
 
 from oval_ros.actions import Action
 from sim_bridge.simulator import SimConfig, Simulator
-from sim_bridge.world import generate_world
+from sim_bridge.world_generator import generate_world
 
 
 def _machine() -> str:

@@ -7,7 +7,7 @@ from collections import Counter
 from collections.abc import Sequence
 
 from sim_bridge.topdown import render_topdown
-from sim_bridge.world import generate_world
+from sim_bridge.world_generator import generate_world
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from sim_bridge.ground_truth import floor_ground_truth
-from sim_bridge.world import World, generate_world
+from sim_bridge.world import World
+from sim_bridge.world_generator import generate_world
 
 GENERATOR_VERSION = "oval-objectnav-1"
 DATASET_FORMAT = "oval_objectnav_dataset"

@@ -14,7 +14,8 @@ from oval_ros.actions import Action
 from sim_bridge.episodes import Episode, generate_objectnav_episodes, load_dataset, load_world
 from sim_bridge.ground_truth import floor_ground_truth, is_success
 from sim_bridge.simulator import Observation, SimConfig, Simulator, StepResult
-from sim_bridge.world import World, generate_world
+from sim_bridge.world import World
+from sim_bridge.world_generator import generate_world
 
 
 @dataclass(frozen=True)

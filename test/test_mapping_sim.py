@@ -10,7 +10,7 @@ from oval_ros.mapping.obstacle_map import ObstacleMap
 from sim_bridge.ground_truth import free_space_grid
 from sim_bridge.session import default_start
 from sim_bridge.simulator import SimConfig, Simulator
-from sim_bridge.world import small_world
+from sim_bridge.world_generator import small_world
 
 
 def test_look_around_matches_ground_truth_obstacles() -> None:

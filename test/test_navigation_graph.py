@@ -18,7 +18,7 @@ from oval_ros.mission.client import GoalRecord, MissionClient
 from oval_ros.navigation.inprocess import InProcessSystem, SystemConfig
 from sim_bridge.session import default_start
 from sim_bridge.simulator import SimConfig
-from sim_bridge.world import generate_world
+from sim_bridge.world_generator import generate_world
 
 WORLD_SEED = 4
 GOALS = ["cup", "sofa"]

@@ -16,7 +16,7 @@ from oval_ros.navigation.lifelong import LifelongConfig
 from oval_ros.navigation.percept import EndReason, TargetKind
 from sim_bridge.ground_truth import is_success
 from sim_bridge.simulator import SimConfig
-from sim_bridge.world import small_world
+from sim_bridge.world_generator import small_world
 
 SIM = SimConfig(width=160, height=120)
 CFG = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=300))

@@ -15,7 +15,7 @@ from oval_ros.mapping.planner import plan_path
 from oval_ros.memory.store import MemoryStore
 from oval_ros.navigation.world_view import InProcessWorldView, frontiers_of
 from sim_bridge.simulator import SimConfig, Simulator
-from sim_bridge.world import small_world
+from sim_bridge.world_generator import small_world
 
 
 def kitchen_map() -> ObstacleMap:

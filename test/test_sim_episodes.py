@@ -21,7 +21,7 @@ from sim_bridge.episodes import (
     save_dataset,
 )
 from sim_bridge.ground_truth import floor_ground_truth, is_success, shortest_path_length
-from sim_bridge.world import generate_world, small_world
+from sim_bridge.world_generator import generate_world, small_world
 
 
 def ep(eid: str, scene: str, z: float, floor: int = 0) -> Episode:

@@ -19,16 +19,8 @@ from sim_bridge.ground_truth import (
     spl,
     success_points,
 )
-from sim_bridge.world import (
-    Floor,
-    ObjectInstance,
-    Part,
-    Room,
-    Wall,
-    World,
-    generate_world,
-    small_world,
-)
+from sim_bridge.world import Floor, ObjectInstance, Part, Room, Wall, World
+from sim_bridge.world_generator import generate_world, small_world
 
 GREY = (0.5, 0.5, 0.5, 1.0)
 

@@ -19,7 +19,8 @@ from sim_bridge.labeller import (
     instance_infos,
     load_vocabulary,
 )
-from sim_bridge.world import SEG_FLOOR, SEG_NONE, SEG_WALL, small_world
+from sim_bridge.world import SEG_FLOOR, SEG_NONE, SEG_WALL
+from sim_bridge.world_generator import small_world
 
 H, W = 120, 160  # small frames keep the many-frame rate tests fast
 QUIET = LabellerConfig(

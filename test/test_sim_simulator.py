@@ -11,15 +11,8 @@ import pytest
 from oval_ros.actions import Action
 from oval_ros.geometry import backproject_pixels, camera_pose_matrix, transform_points
 from sim_bridge.simulator import Pose, SimConfig, Simulator
-from sim_bridge.world import (
-    SEG_FLOOR,
-    SEG_NONE,
-    SEG_WALL,
-    World,
-    generate_world,
-    part_aabb,
-    small_world,
-)
+from sim_bridge.world import SEG_FLOOR, SEG_NONE, SEG_WALL, World, part_aabb
+from sim_bridge.world_generator import generate_world, small_world
 
 SMALL_CFG = SimConfig(width=160, height=120)
 

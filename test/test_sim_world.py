@@ -10,13 +10,8 @@ import pytest
 from scipy import ndimage
 
 from sim_bridge.catalog import CATEGORIES, ROOM_TYPES
-from sim_bridge.world import (
-    World,
-    boxes_overlap,
-    generate_world,
-    part_aabb,
-    small_world,
-)
+from sim_bridge.world import World, boxes_overlap, part_aabb
+from sim_bridge.world_generator import generate_world, small_world
 
 SEEDS = (0, 1, 2, 3, 4)
 ROBOT_R = 0.18

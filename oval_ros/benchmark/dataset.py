@@ -24,7 +24,7 @@ from sim_bridge.episodes import (
     generate_objectnav_episodes,
     make_lifelong_groups,
 )
-from sim_bridge.world import generate_world
+from sim_bridge.world_generator import generate_world
 
 
 @dataclass(frozen=True)

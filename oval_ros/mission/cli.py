@@ -17,7 +17,7 @@ from pathlib import Path
 
 from oval_ros.mission.graph import NodeGraph, ros_environment
 from sim_bridge.labeller import evaluation_category_of
-from sim_bridge.world import generate_world
+from sim_bridge.world_generator import generate_world
 
 DEFAULT_GOALS = "cup,remote control,sofa,bed,fridge"
 
