@@ -31,5 +31,6 @@
     frontier_policy: score        # score (OVAL) or nearest
     use_verification: true        # turn 360 deg and verify before STOP (ablation switch)
     omega: 0.5                    # S = omega*phi + (1 - omega)*C (paper)
-    verify_threshold: 0.4         # STOP iff S >= this
+    verify_threshold: 0.4         # STOP iff S >= this ...
+    verify_min_phi: 0.2           # ... and phi >= this (0 = the paper's rule: S alone)
     use_vision_endpoint: false    # phi from the vision endpoint instead of detections

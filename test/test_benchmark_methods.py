@@ -28,7 +28,8 @@ from oval_ros.navigation import agent as agent_module
 from oval_ros.navigation.agent import FrontierPolicy
 from sim_bridge.episodes import Episode, generate_objectnav_episodes
 from sim_bridge.labeller import InstanceInfo, LabellerConfig, load_vocabulary
-from sim_bridge.world import World, generate_world
+from sim_bridge.world import World
+from sim_bridge.world_generator import generate_world
 
 BASE = RunSettings(max_steps=40).base_config()
 
@@ -43,6 +44,8 @@ def test_overrides_set_nested_fields() -> None:
     near = method_config("nearest-frontier", BASE)
     assert near.system.agent.frontier_policy is FrontierPolicy.NEAREST
     assert method_config("no-verification", BASE).system.agent.use_verification is False
+    assert BASE.system.agent.verification.min_phi == 0.2
+    assert method_config("no-sighting-gate", BASE).system.agent.verification.min_phi == 0.0
     for name, term in (("no-distance", "use_distance"), ("no-semantic", "use_semantic"),
                        ("no-footprint", "use_footprint")):
         scoring = method_config(name, BASE).system.agent.scoring
@@ -56,7 +59,7 @@ def test_overrides_set_nested_fields() -> None:
     with pytest.raises(ValueError, match="unknown method"):
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
-    assert len(METHODS) == 9
+    assert len(METHODS) == 10
 
 
 def test_closed_set_labeller_drops_open_vocabulary_labels() -> None:

@@ -8,6 +8,7 @@ from oval_ros.detections import Detection
 from oval_ros.navigation.verification import (
     VerificationConfig,
     View,
+    describe,
     detection_evidence,
     detection_weight,
     goal_terms,
@@ -61,9 +62,31 @@ def test_score_and_decision() -> None:
     seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
     ok = verify(seen, "cup", [], 0.0, CFG)  # S = 0.5 * 0.9 = 0.45 >= 0.4
     assert ok.passed and ok.source == "detections" and ok.score == pytest.approx(0.45)
-    # With no sighting the memory's confidence alone passes only from C = 0.8 up.
-    assert not verify([View((), 100, 100)], "cup", [], 0.79, CFG).passed
-    assert verify([View((), 100, 100)], "cup", [], 0.8, CFG).passed
+    assert ok.confidence == 0.0
+
+
+def test_no_sighting_never_passes_unless_the_gate_is_off() -> None:
+    nothing = [View((), 100, 100)] * 12
+    sure = verify(nothing, "cup", [], 1.0, CFG)
+    assert sure.score == pytest.approx(0.5) and not sure.passed  # S passes, φ = 0 < 0.2
+    # φ just below and above the gate (one box of weight 0.19 / 0.21), C high enough for S.
+    below = [View((Detection("cup", 0.19, (0, 0, 10, 10)),), 100, 100)]
+    above = [View((Detection("cup", 0.21, (0, 0, 10, 10)),), 100, 100)]
+    assert not verify(below, "cup", [], 0.9, CFG).passed
+    assert verify(above, "cup", [], 0.9, CFG).passed
+    # min_phi = 0 is the paper's rule: C alone passes from C = 0.8 up.
+    paper = VerificationConfig(min_phi=0.0)
+    assert not verify(nothing, "cup", [], 0.79, paper).passed
+    assert verify(nothing, "cup", [], 0.8, paper).passed
+
+
+def test_description_names_the_decision_and_its_numbers() -> None:
+    seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
+    assert describe(verify(seen, "cup", [], 0.1, CFG)) == (
+        "verification passed: phi 0.90 (detections), C 0.10, S 0.50")
+    cfg = VerificationConfig(use_vision_endpoint=True)
+    assert describe(verify(seen, "cup", [], 0.1, cfg)).endswith(
+        "S 0.50; vision endpoint requested but none given")
 
 
 def test_endpoint_requested_without_one_falls_back_with_a_note() -> None:

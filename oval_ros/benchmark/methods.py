@@ -71,6 +71,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("no-verification", "STOP on arrival at a candidate", {
         "system.agent.use_verification": False,
     }),
+    Method("no-sighting-gate", "STOP on S alone (the paper's rule), no phi >= 0.2", {
+        "system.agent.verification.min_phi": 0.0,
+    }),
     Method("no-memory", "memory emptied before each goal (map kept)", {
         "bench.reset_memory_each_goal": True,
     }),

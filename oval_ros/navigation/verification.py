@@ -12,12 +12,17 @@ so one large confident box gives φ ≈ its score, a small or far box counts in 
 its area, and repeated sightings add up. Labels and terms are normalised like memory
 labels and matched with the memory's word-boundary KMP ("cup" ≠ "cupboard").
 
-The decision is S = ω·φ + (1 − ω)·C_i ≥ threshold. Default threshold 0.4, our choice (the
-paper prints none and says its job is to filter out exceptionally low scores): the
-memory's C_i of a small object stays low whatever the view (C decays with 1 / box area, and
-a "cup" sighting does not refresh a "tea cup" entry), so a cup seen clearly in two or three
-of the 12 views (φ ≈ 0.9) with C_i ≈ 0 must pass, 0.5 · 0.9 = 0.45; an entry with no
-sighting at all (φ = 0) passes only with C_i ≥ 0.8.
+The decision is S = ω·φ + (1 − ω)·C_i ≥ threshold and φ ≥ min_phi. Default threshold
+0.4, our choice (the paper prints none and says its job is to filter out exceptionally low
+scores): the memory's C_i of a small object stays low whatever the view (C decays with
+1 / box area, and a "cup" sighting does not refresh a "tea cup" entry), so a cup seen
+clearly in two or three of the 12 views (φ ≈ 0.9) with C_i ≈ 0 must pass, 0.5 · 0.9 = 0.45.
+
+The sighting gate φ ≥ min_phi (default 0.2) is ours: by Eq. 6 alone an entry with C_i ≥ 0.8
+passes with no sighting at all, and C_i measures how central and large the box was, not
+whether its label was right. A wrong label (the labeller calls a vase "potted plant" now
+and then) makes an entry with a high C_i that then passed with the goal nowhere in the 12
+views. min_phi = 0 is the paper's rule.
 """
 
 from __future__ import annotations
@@ -36,11 +41,13 @@ from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointCo
 
 @dataclass(frozen=True)
 class VerificationConfig:
-    """ω (paper: 0.5), the stop threshold, the evidence's reference box area as a fraction
-    of the image, the number of views K (12 × 30° = 360°) and the optional endpoint."""
+    """ω (paper: 0.5), the stop threshold on S, the sighting gate on φ, the evidence's
+    reference box area as a fraction of the image, the number of views K (12 × 30° = 360°)
+    and the optional endpoint."""
 
     omega: float = 0.5
     threshold: float = 0.4
+    min_phi: float = 0.2
     area_ref_fraction: float = 0.003
     views: int = 12
     use_vision_endpoint: bool = False
@@ -58,13 +65,14 @@ class View:
 
 @dataclass(frozen=True)
 class VerificationResult:
-    """φ, its source ("detections" or "endpoint"), S, the decision, and a note on why the
-    endpoint was not used when it was asked for."""
+    """φ, its source ("detections" or "endpoint"), S, the decision, the C_i used, and a note
+    on why the endpoint was not used when it was asked for."""
 
     phi: float
     source: str
     score: float
     passed: bool
+    confidence: float = 0.0
     note: str = ""
 
 
@@ -106,6 +114,18 @@ def verification_score(phi: float, confidence: float, omega: float) -> float:
     return omega * phi + (1.0 - omega) * confidence
 
 
+def passes(phi: float, score: float, config: VerificationConfig) -> bool:
+    """STOP iff S ≥ threshold (Eq. 6's test) and φ ≥ min_phi (the sighting gate)."""
+    return score >= config.threshold and phi >= config.min_phi
+
+
+def describe(result: VerificationResult) -> str:
+    """One log line: the decision, φ and its source, C_i and S."""
+    line = (f"verification {'passed' if result.passed else 'failed'}: phi {result.phi:.2f} "
+            f"({result.source}), C {result.confidence:.2f}, S {result.score:.2f}")
+    return f"{line}; {result.note}" if result.note else line
+
+
 def verify(
     views: Sequence[View],
     goal: str,
@@ -116,7 +136,7 @@ def verify(
     images: Sequence[NDArray[np.uint8]] = (),
 ) -> VerificationResult:
     """φ from the endpoint when configured and it answers, else from the detections; then
-    S and the decision S ≥ threshold. ``images`` are the views' RGB frames (endpoint only)."""
+    S and the decision (:func:`passes`). ``images`` are the views' RGB frames (endpoint only)."""
     terms = goal_terms(goal, synonyms)
     phi: float | None = None
     source, note = "detections", ""
@@ -131,4 +151,4 @@ def verify(
     if phi is None:
         phi = detection_evidence(views, terms, config.area_ref_fraction)
     score = verification_score(phi, confidence, config.omega)
-    return VerificationResult(phi, source, score, score >= config.threshold, note)
+    return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note)

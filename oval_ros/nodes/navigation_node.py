@@ -31,6 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros import qos
 from oval_ros.actions import Action
+from oval_ros.geometry import CameraIntrinsics
 from oval_ros.mapping.obstacle_map import ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
@@ -43,12 +44,13 @@ from oval_ros.navigation.agent import (
 )
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Percept, TargetKind
-from oval_ros.navigation.verification import VerificationConfig
+from oval_ros.navigation.verification import VerificationConfig, describe
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.navigation.world_view import MirrorWorldView
 from oval_ros.nodes.common import DropCounter, declare, run_node
 from oval_ros.ros_convert import (
     ConversionError,
+    camera_info_to_intrinsics,
     image_to_numpy,
     msg_to_detections,
     msg_to_entry,
@@ -79,6 +81,7 @@ class _Goal:
     pending: Any = None  # an in-flight service future
     cancelled: bool = False
     started: bool = False
+    verifications_reported: int = 0
 
 
 class NavigationNode(Node):
@@ -100,7 +103,7 @@ class NavigationNode(Node):
         self._detections: dict[int, Detections] = {}
         self._poses: dict[int, PoseStamped] = {}
         self._rgb: dict[int, Image] = {}
-        self._image_size = (0, 0)
+        self._intrinsics: CameraIntrinsics | None = None
 
         loop = MutuallyExclusiveCallbackGroup()
         requests = MutuallyExclusiveCallbackGroup()
@@ -193,6 +196,8 @@ class NavigationNode(Node):
                 omega=declare(d, "omega", 0.5, "S = omega*phi + (1-omega)*C", 0.0, 1.0),
                 threshold=declare(d, "verify_threshold", 0.4, "STOP iff S >= this", 0.0,
                                   1.0),
+                min_phi=declare(d, "verify_min_phi", 0.2, "STOP also needs phi >= this "
+                                "(0 = the paper's rule: S alone)", 0.0, 1.0),
                 use_vision_endpoint=declare(d, "use_vision_endpoint", False, "phi from the "
                                             "vision endpoint (falls back to detections)",
                                             read_only=True),
@@ -245,7 +250,10 @@ class NavigationNode(Node):
         self._keep(self._rgb, msg)
 
     def _on_info(self, msg: CameraInfo) -> None:
-        self._image_size = (int(msg.width), int(msg.height))
+        try:
+            self._intrinsics = camera_info_to_intrinsics(msg)
+        except ConversionError as err:
+            self.drops.drop("bad_camera_info", str(err))
 
     # -- requests ---------------------------------------------------------------------
     def _on_request(
@@ -356,11 +364,14 @@ class NavigationNode(Node):
         stamp = goal.want_stamp
         assert stamp is not None and goal.run is not None
         complete = (
-            stamp in self._detections and stamp in self._poses
+            self._intrinsics is not None and stamp in self._detections and stamp in self._poses
             and all(v >= stamp for v in self._stamps.values())
         )
         if not complete:
             if self._now() < goal.deadline:
+                return
+            if self._intrinsics is None:
+                self._finish(goal, "error", "no valid camera/camera_info received")
                 return
             if stamp not in self._detections or stamp not in self._poses:
                 newer = [s for s in self._detections if s in self._poses and s > stamp]
@@ -376,6 +387,7 @@ class NavigationNode(Node):
         goal.want_stamp = None
         action = goal.run.step(percept) if goal.started else goal.run.start(percept)
         goal.started = True
+        self._report_verifications(goal)
         goal.last_xy = percept.xy
         self._dispatch(goal, action)
 
@@ -393,9 +405,11 @@ class NavigationNode(Node):
                 rgb = image_to_numpy(self._rgb[stamp], ("rgb8",)).astype(np.uint8)
             except ConversionError as err:
                 self.drops.drop("bad_image", str(err))
-        width, height = self._image_size
+        assert self._intrinsics is not None  # checked before a step
+        intr = self._intrinsics
         return Percept(x, y, yaw, tilt, goal.collided,
-                       tuple(msg_to_detections(self._detections[stamp])), width, height, rgb)
+                       tuple(msg_to_detections(self._detections[stamp])), intr.width,
+                       intr.height, rgb)
 
     def _dispatch(self, goal: _Goal, action: Action | None) -> None:
         assert goal.run is not None
@@ -410,6 +424,13 @@ class NavigationNode(Node):
         goal.pending = self._step.call_async(SimStep.Request(action=int(action)))
         goal.deadline = self._now() + self._step_timeout
         self._publish_status(self._state_of(goal), "", goal)
+
+    def _report_verifications(self, goal: _Goal) -> None:
+        """Log every verification the agent finished since the last step."""
+        assert goal.agent is not None
+        for result in goal.agent.verifications[goal.verifications_reported:]:
+            self.get_logger().info(f"goal {goal.goal_id}: {describe(result)}")
+        goal.verifications_reported = len(goal.agent.verifications)
 
     def _state_of(self, goal: _Goal) -> int:
         phase = goal.agent.phase if goal.agent else "idle"
