@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -12,6 +13,7 @@ from PIL import Image
 
 from oval_ros.benchmark.cli import build_parser, main
 from oval_ros.benchmark.episode import RunSettings
+from oval_ros.benchmark.pictures import picture_name
 from oval_ros.benchmark.progress import Progress, format_bar, format_duration
 from oval_ros.benchmark.records import EpisodeRecord, csv_columns
 from oval_ros.benchmark.report import RunInfo, load_records, render_markdown, write_outputs
@@ -108,6 +110,29 @@ def test_cli_tiny_run_writes_report(tmp_path: Path) -> None:
     records = load_records(out / "episodes.json")
     assert records and all(r.method == "oval" and r.setting == "standard" for r in records)
     assert all(r.steps <= 12 for r in records)
+    # Failed oval episodes (12 steps cannot reach a goal) get a picture and a table row.
+    assert "## Failed `oval` episodes" in md
+    for r in records:
+        assert (out / "failures" / picture_name(r)).is_file() == (not r.success)
+        if not r.success:
+            assert f"[png](failures/{picture_name(r)})" in md
+    main(["--worlds", "1", "--episodes-per-group", "1", "--max-steps", "12", "--workers", "1",
+          "--methods", "oval", "--setting", "standard", "--out", str(out), "--no-progress",
+          "--seed", "2", "--failure-pictures", ""])
+    assert not list((out / "failures").glob("*.png"))  # the old ones are gone, none drawn
+    assert "## Failed" not in (out / "report.md").read_text(encoding="utf-8")
+
+
+def test_failure_table_lists_target_and_verification_numbers() -> None:
+    stopped = dataclasses.replace(rec("oval", "lifelong", 3, False, 0.0, "wrong_stop"),
+                                  end_reason="verified", target_label="potted plant",
+                                  stop_phi=0.61, stop_confidence=0.9)
+    info = dataclasses.replace(INFO, failure_pictures=("oval",))
+    md = render_markdown([*RECORDS, stopped], info, None)
+    assert ("| lifelong | w_0003 | cup | wrong_stop | verified | potted plant | 0.61 | 0.90 | "
+            "[png](failures/lifelong_oval_w_0003.png) |") in md
+    assert "| lifelong | w_0000 | cup | timeout | step_budget | – | – | – |" in md
+    assert "w_0001" not in md.split("## Failed `oval` episodes")[1]  # a success
 
 
 def test_category_table_counts_successes() -> None:

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
+from PIL import Image
 
 from oval_ros.benchmark.dataset import build_dataset, trim_dataset
 from oval_ros.benchmark.episode import LIFELONG, STANDARD, GroupTask, RunSettings, stream_seed
+from oval_ros.benchmark.pictures import PictureRequest, picture_name
 from oval_ros.benchmark.records import EpisodeRecord
 from oval_ros.benchmark.runner import execute, make_tasks, run_benchmark
 from sim_bridge.episodes import (
@@ -104,6 +107,26 @@ def test_serial_and_parallel_runs_are_identical(tiny_dataset: Dataset) -> None:
     assert [r.outcome() for r in serial] == [r.outcome() for r in parallel]
     assert [r.episode_id for r in serial] == sorted(r.episode_id for r in serial)
     assert all(r.timing["render"] > 0.0 for r in parallel)
+    for r in serial:  # φ and C are recorded exactly for verified STOPs
+        assert (r.stop_phi is not None) == (r.end_reason == "verified")
+        assert (r.stop_confidence is not None) == (r.end_reason == "verified")
+
+
+def test_failure_pictures_change_nothing_and_cover_failures(tiny_dataset: Dataset,
+                                                           tmp_path: Path) -> None:
+    group = tiny_dataset.groups[0]
+    ref = next(w for w in tiny_dataset.worlds if w.name == group.scene)
+    plain = execute([GroupTask("oval", LIFELONG, 0, group, ref, TINY)], workers=1)
+    request = PictureRequest(str(tmp_path), ("oval",))
+    drawn = execute([GroupTask("oval", LIFELONG, 0, group, ref, TINY, request)], workers=1)
+    assert [r.outcome() for r in drawn] == [r.outcome() for r in plain]
+    failed = {picture_name(r) for r in drawn if not r.success}
+    assert failed, "30 steps should leave a failure to draw"
+    assert {p.name for p in tmp_path.glob("*.png")} == failed
+    img = Image.open(tmp_path / sorted(failed)[0])
+    world = load_world(ref)
+    assert img.width > 100 and img.height > 100 and world.name in sorted(failed)[0]
+    assert not PictureRequest(str(tmp_path), ("vlfm-like",)).wants(drawn[0])
 
 
 def test_unknown_method_or_setting_is_refused(tiny_dataset: Dataset) -> None:

@@ -5,7 +5,7 @@ Presets (every option given explicitly overrides the preset's value):
 - ``quick``: 2 worlds, groups of 3, oval / vlfm-like / goat-like, lifelong only,
   160x120, 300 steps: a few minutes on 2 cores.
 - ``full``: 8 worlds, groups of 4, every method in the lifelong setting and the Table I /
-  Table IV methods in the standard setting, 160x120, 500 steps: about 25 minutes on 2
+  Table IV methods in the standard setting, 160x120, 500 steps: about 40 minutes on 2
   cores (the committed report in results/ is this preset).
 
 160x120 instead of the simulator's 320x240 default: rendering is ~60 % of a step and
@@ -26,6 +26,7 @@ from pathlib import Path
 from oval_ros.benchmark.dataset import build_dataset, read_goal_file, trim_dataset
 from oval_ros.benchmark.episode import LIFELONG, SETTINGS, STANDARD, RunSettings
 from oval_ros.benchmark.methods import METHODS
+from oval_ros.benchmark.pictures import FAILURES_DIR, PictureRequest
 from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
 from oval_ros.benchmark.runner import make_tasks, run_benchmark
@@ -92,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--setting", choices=(*SETTINGS, "both"),
                    help="lifelong, standard or both (preset)")
     p.add_argument("--out", type=Path, default=Path("benchmark_out"), help="output folder")
+    p.add_argument("--failure-pictures", type=_names, default=["oval"],
+                   help="comma list of methods whose failed episodes get a top-down PNG in "
+                        f"<out>/{FAILURES_DIR}/ (default: oval; '' for none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     return p
 
@@ -122,7 +126,18 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         plan = {s: tuple(args.methods) if args.methods else ms
                 for s, ms in preset.methods.items()}
-    tasks = [t for s, ms in plan.items() for t in make_tasks(dataset, ms, [s], settings)]
+    unknown = [m for m in args.failure_pictures if m not in METHODS]
+    if unknown:
+        raise SystemExit(f"--failure-pictures: unknown methods {unknown}")
+    folder = args.out / FAILURES_DIR
+    for old in folder.glob("*.png"):  # a previous run's pictures would mislead
+        old.unlink()
+    pictures = None
+    if args.failure_pictures:
+        folder.mkdir(parents=True, exist_ok=True)
+        pictures = PictureRequest(str(folder), tuple(args.failure_pictures))
+    tasks = [t for s, ms in plan.items()
+             for t in make_tasks(dataset, ms, [s], settings, pictures)]
     total = sum(t.episodes for t in tasks)
     progress = None if args.no_progress else Progress(total, "oval_benchmark ")
     t0 = time.monotonic()
@@ -133,7 +148,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         command=shlex.join(["oval_benchmark", *(sys.argv[1:] if argv is None else argv)]),
         machine=machine_description(), wall_seconds=time.monotonic() - t0,
         workers=args.workers, settings=settings, worlds=len(dataset.worlds),
-        groups=len(dataset.groups), episodes=sum(len(g.episodes) for g in dataset.groups))
+        groups=len(dataset.groups), episodes=sum(len(g.episodes) for g in dataset.groups),
+        failure_pictures=pictures.methods if pictures else ())
     report = write_outputs(records, info, args.out)
     print(f"{len(records)} episodes -> {report}")
 

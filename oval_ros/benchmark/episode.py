@@ -22,12 +22,14 @@ from numpy.typing import NDArray
 
 from oval_ros.benchmark.methods import MethodConfig, method_config
 from oval_ros.benchmark.metrics import failure_cause
+from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
 from oval_ros.benchmark.records import TIMED_MODULES, EpisodeRecord
 from oval_ros.detections import Detection
 from oval_ros.memory.preprocess import normalise_label
 from oval_ros.memory.synonyms import LexiconLayer, SynonymProvider, SynonymResult
 from oval_ros.navigation.agent import AgentConfig
 from oval_ros.navigation.inprocess import EpisodeResult, InProcessSystem, SystemConfig
+from oval_ros.navigation.percept import EndReason, TargetKind
 from sim_bridge.episodes import Episode, Group, WorldRef, load_world
 from sim_bridge.ground_truth import floor_ground_truth, is_success
 from sim_bridge.labeller import (
@@ -192,6 +194,7 @@ class GroupTask:
     group: Group
     world: WorldRef
     settings: RunSettings
+    pictures: PictureRequest | None = None
 
     @property
     def episodes(self) -> int:
@@ -219,6 +222,9 @@ def _record(task: GroupTask, ep: Episode, goal_index: int, start: tuple[float, f
                   for x, y in dict.fromkeys(result.trajectory))
     out = result.outcome
     ex, ey = result.trajectory[-1]
+    target = out.final_target
+    label = target.label if target is not None and target.kind is TargetKind.CANDIDATE else ""
+    check = result.verifications[-1] if out.reason is EndReason.VERIFIED else None
     return EpisodeRecord(
         method=task.method, setting=task.setting, episode_id=ep.episode_id, scene=ep.scene,
         group_index=task.group_index, goal_index=goal_index, goal=ep.goal_category,
@@ -229,8 +235,17 @@ def _record(task: GroupTask, ep: Episode, goal_index: int, start: tuple[float, f
         failure=failure_cause(result.success, out.stopped, seen, reached), goal_seen=seen,
         first_seen_step=system.goal_seen_frame, reached_goal_region=reached,
         memory_used=out.memory_used, candidates_tried=out.candidates_tried,
-        frontiers_tried=out.frontiers_tried, timing=dict(system.timing),
+        frontiers_tried=out.frontiers_tried, target_label=label,
+        stop_phi=None if check is None else check.phi,
+        stop_confidence=None if check is None else check.confidence,
+        timing=dict(system.timing),
     )
+
+
+def _picture(task: GroupTask, world: World, result: EpisodeResult, record: EpisodeRecord
+             ) -> None:
+    if task.pictures is not None:
+        save_failure_picture(task.pictures, world, result, record)
 
 
 def run_group_task(task: GroupTask) -> list[EpisodeRecord]:
@@ -256,6 +271,7 @@ def run_group_task(task: GroupTask) -> list[EpisodeRecord]:
                     start = (pose.x, pose.y, pose.yaw)
                     result = system.run_episode(ep.goal_category, key)
                 records.append(_record(task, ep, i, start, i == 0, system, result))
+                _picture(task, world, result, records[-1])
     elif task.setting == STANDARD:
         for i, ep in enumerate(task.group.episodes):
             seed = stream_seed(s.seed, task.group_index, i)
@@ -263,6 +279,7 @@ def run_group_task(task: GroupTask) -> list[EpisodeRecord]:
                 result = system.run_episode(ep.goal_category, ep.episode_id, _start(ep),
                                             ep.floor)
                 records.append(_record(task, ep, i, _start(ep), True, system, result))
+                _picture(task, world, result, records[-1])
     else:
         raise ValueError(f"unknown setting {task.setting!r}; known: {', '.join(SETTINGS)}")
     return records

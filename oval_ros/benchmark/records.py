@@ -24,7 +24,9 @@ class EpisodeRecord:
 
     ``shortest`` is l from the actual start pose (inf when no success point is reachable,
     then ``spl`` is 0); ``path_length`` is p; ``goal_index`` counts from 0 inside the
-    group; ``failure`` is one of FAILURE_CAUSES or "" for a success; ``timing`` holds the
+    group; ``failure`` is one of FAILURE_CAUSES or "" for a success; ``target_label`` is
+    the memory label of the candidate the agent last went for ("" for a frontier or none),
+    ``stop_phi`` / ``stop_confidence`` the φ and C_i of a verified STOP; ``timing`` holds the
     seconds spent per module of TIMED_MODULES over the episode (not deterministic, so left
     out of :meth:`outcome`).
     """
@@ -57,6 +59,9 @@ class EpisodeRecord:
     memory_used: bool
     candidates_tried: int
     frontiers_tried: int
+    target_label: str = ""
+    stop_phi: float | None = None
+    stop_confidence: float | None = None
     timing: dict[str, float] = field(default_factory=dict)
 
     def outcome(self) -> dict[str, Any]:

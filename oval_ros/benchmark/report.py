@@ -25,6 +25,7 @@ from oval_ros.benchmark.metrics import (
     summarise,
     time_per_step,
 )
+from oval_ros.benchmark.pictures import FAILURES_DIR, picture_name
 from oval_ros.benchmark.records import FAILURE_CAUSES, TIMED_MODULES, EpisodeRecord, csv_columns
 
 YES, NO = "✓", "×"
@@ -50,6 +51,7 @@ class RunInfo:
     worlds: int
     groups: int
     episodes: int
+    failure_pictures: tuple[str, ...] = ()
 
 
 def machine_description() -> str:
@@ -145,6 +147,26 @@ def _category_table(records: Sequence[EpisodeRecord], methods: Sequence[str],
     return [*lines, ""]
 
 
+def _number(value: float | None) -> str:
+    return "–" if value is None else f"{value:.2f}"
+
+
+def _failure_table(records: Sequence[EpisodeRecord], method: str) -> list[str]:
+    """Every failed episode of ``method`` with its picture (see oval_ros.benchmark.pictures)."""
+    failed = [r for r in records if r.method == method and not r.success]
+    lines = [f"## Failed `{method}` episodes", "",
+             "The last target's memory label and, for a verified STOP, its φ and C_i; each "
+             "picture shows the trajectory, every goal instance and the last target.", "",
+             "| setting | episode | goal | cause | end | target label | φ | C | picture |",
+             "|" + "---|" * 9]
+    for r in failed:
+        lines.append(f"| {r.setting} | {r.episode_id} | {r.goal} | {r.failure} | "
+                     f"{r.end_reason} | {r.target_label or '–'} | {_number(r.stop_phi)} | "
+                     f"{_number(r.stop_confidence)} | "
+                     f"[png]({FAILURES_DIR}/{picture_name(r)}) |")
+    return [*lines, ""]
+
+
 def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str | None,
                     boot: BootstrapConfig | None = None) -> str:
     """The whole report as markdown."""
@@ -225,6 +247,9 @@ def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str
         spec = METHODS[m]
         out.append(f"| {m} | {spec.description} | "
                    f"`{json.dumps(describe_overrides(spec.overrides))}` |")
+    out.append("")
+    for m in info.failure_pictures:
+        out += _failure_table(records, m)
     return "\n".join(out) + "\n"
 
 

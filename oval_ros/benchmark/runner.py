@@ -14,6 +14,7 @@ from typing import TypeVar
 
 from oval_ros.benchmark.episode import SETTINGS, GroupTask, RunSettings, run_group_task
 from oval_ros.benchmark.methods import METHODS
+from oval_ros.benchmark.pictures import PictureRequest
 from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.records import EpisodeRecord
 from sim_bridge.episodes import Dataset
@@ -23,8 +24,9 @@ TaskFunction = Callable[[GroupTask], list[T]]
 
 
 def make_tasks(dataset: Dataset, methods: Sequence[str], settings: Sequence[str],
-               run: RunSettings) -> list[GroupTask]:
-    """One task per (setting, method, group), in that nesting order."""
+               run: RunSettings, pictures: PictureRequest | None = None) -> list[GroupTask]:
+    """One task per (setting, method, group), in that nesting order; ``pictures`` asks
+    for top-down pictures of failed episodes (they do not change any result)."""
     for name in methods:
         if name not in METHODS:
             raise ValueError(f"unknown method {name!r}; known: {', '.join(METHODS)}")
@@ -33,7 +35,7 @@ def make_tasks(dataset: Dataset, methods: Sequence[str], settings: Sequence[str]
             raise ValueError(f"unknown setting {setting!r}; known: {', '.join(SETTINGS)}")
     refs = {w.name: w for w in dataset.worlds}
     return [
-        GroupTask(name, setting, gi, group, refs[group.scene], run)
+        GroupTask(name, setting, gi, group, refs[group.scene], run, pictures)
         for setting in settings
         for name in methods
         for gi, group in enumerate(dataset.groups)
