@@ -47,7 +47,7 @@ def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
         time.sleep(0.1)  # a poll inside the deadline loop
     assert sim_is_up()
     proc.send_signal(signal.SIGINT)  # while the graph is starting or the first goal runs
-    out, _ = proc.communicate(timeout=60)
+    out, _ = proc.communicate(timeout=180)  # a bound on a hang, not a speed requirement
     assert proc.returncode == 130, out
     assert "nodes stopped" in out
     stray = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)

@@ -65,7 +65,12 @@ def run_node(
     args: list[str] | None = None,
     executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
 ) -> None:
-    """Init rclpy, spin the node until Ctrl-C or external shutdown, then clean up."""
+    """Init rclpy, spin the node until Ctrl-C or external shutdown, then clean up.
+
+    A Ctrl-C shuts the context down at once, so a node still being built or publishing
+    gets an RCLError ("context is invalid") instead of a KeyboardInterrupt: an error raised
+    once the context is down is that shutdown, not a failure.
+    """
     rclpy.init(args=args)
     node: Node | None = None
     try:
@@ -75,6 +80,9 @@ def run_node(
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
