@@ -19,6 +19,7 @@ from oval_interfaces.msg import FrontierArray, MemoryEntryArray, NavigationStatu
 from oval_interfaces.srv import EvaluateStop, MemoryStore, RequestGoal, SimReset
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -63,7 +64,9 @@ class MissionClient:
 
     def __init__(self) -> None:
         self.context = Context()
-        rclpy.init(context=self.context)
+        # Ctrl-C stays Python's KeyboardInterrupt, which the mission turns into a clean stop:
+        # rclpy's own handler lost a SIGINT that arrived while this client was starting.
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("oval_mission", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
