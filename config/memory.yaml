@@ -10,6 +10,16 @@
     tau_l: 0.2                    # below: new instance (paper)
     tau_u: 0.8                    # above: same instance (paper)
     tau_m: 20                     # feature matches for the same instance (paper: 60)
+    association: instance         # instance (ours: position, size, scene; any label) or paper
+    gate_min: 0.15                # association gate gate_min + gate_factor * size (m)
+    gate_factor: 0.5
+    max_size_ratio: 3.0           # sizes further apart: different objects
+    scene_min: 0.3                # Sim(H) below this: different objects (walls)
+    band_factor: 2.0              # feature matching within this many gates
+    evidence_min_weight: 0.05     # label evidence per view = score * max(C, this)
+    rejection_factor: 0.0         # failed verification multiplies the goal's evidence by this
+    min_share: 0.3                # candidate when this share of the evidence names the goal
+    share_step: 0.2               # candidates rank by share in these steps, then C
     buffer_size: 5                # image crops per entry (N)
     crop_max_side: 128            # crop size (px)
     feature_method: sift          # sift or orb

@@ -9,6 +9,9 @@
     map_frame: map                # frame of map and poses
     map_resolution: 0.05          # the mapping node's cell size (m)
     robot_radius: 0.18            # inflation radius for planning (m)
+    min_share: 0.3                # candidate when this share of the evidence names the goal (= memory)
+    share_step: 0.2               # candidates rank by share in these steps, then C (= memory)
+    rejection_factor: 0.0         # failed verification multiplies the goal evidence (= memory)
     a_d: 1.0                      # frontier score o_d + o_s + o_f (paper constants)
     a_s: 0.5
     a_f: 1.0

@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/RequestGoal.srv"
   "srv/QueryMemory.srv"
   "srv/RemoveMemoryEntry.srv"
+  "srv/RejectMemoryEntry.srv"
   "srv/MemoryStore.srv"
   "srv/MapFile.srv"
   "srv/SimStep.srv"

@@ -281,6 +281,8 @@ def entry_to_msg(entry: MemoryEntry, bins: tuple[int, int, int]) -> MemoryEntryM
         histogram_bins=list(bins), crop_count=len(entry.crops),
         observations=int(entry.observations), first_seen=seconds_to_stamp(entry.first_seen),
         last_seen=seconds_to_stamp(entry.last_seen), scene_key=entry.scene_key,
+        labels=list(entry.labels), label_weights=[float(w) for w in entry.labels.values()],
+        rejections=int(entry.rejections), extent=float(entry.extent),
     )
 
 
@@ -289,10 +291,18 @@ def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:
     position = np.array([msg.position.x, msg.position.y, msg.position.z], dtype=np.float64)
     if not np.all(np.isfinite(position)):
         raise ConversionError(f"entry {msg.id} has a non-finite position")
+    weights = [float(w) for w in msg.label_weights]
+    if len(weights) != len(msg.labels):
+        raise ConversionError(f"entry {msg.id}: {len(msg.labels)} labels, "
+                              f"{len(weights)} weights")
+    if not all(math.isfinite(w) and w >= 0.0 for w in weights):
+        raise ConversionError(f"entry {msg.id} has a negative or non-finite label weight")
     return MemoryEntry(
         id=int(msg.id), label=str(msg.label), position=position,
         histogram=np.asarray(msg.histogram, dtype=np.float32),
         confidence=float(msg.confidence), first_seen=stamp_to_seconds(msg.first_seen),
         last_seen=stamp_to_seconds(msg.last_seen), observations=int(msg.observations),
         scene_key=str(msg.scene_key),
+        labels=dict(zip((str(v) for v in msg.labels), weights, strict=True)),
+        rejections=int(msg.rejections), extent=float(msg.extent),
     )

@@ -130,8 +130,9 @@ def test_add_crops_drops_the_oldest() -> None:
 
 def test_merge_when_new_is_at_least_as_confident_overwrites() -> None:
     stored, new = entry(0.4, 1.0, 4, 1), entry(0.4, 2.0, 2, 2)
+    stored.position_weight = new.position_weight = 1.0
     assert merge_entry(stored, new, EntryConfig(buffer_size=5))
-    assert stored.position[0] == 2.0
+    assert stored.position[0] == 1.5  # X: the evidence-weighted mean of the views (ours)
     assert stored.confidence == 0.4
     np.testing.assert_array_equal(stored.histogram, new.histogram)
     assert [int(c[0, 0, 0]) for c in stored.crops] == [11, 12, 13, 20, 21]

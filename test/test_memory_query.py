@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.entry import MemoryEntry, top_label
 from oval_ros.memory.kmp import kmp_contains, kmp_find_all, names_head, prefix_function
 from oval_ros.memory.preprocess import LabelPreprocessor
-from oval_ros.memory.query import LabelIndex, query, rank_entries
+from oval_ros.memory.query import LabelIndex, QueryConfig, query, rank_entries
 from oval_ros.memory.synonyms import SynonymProvider
 
 
@@ -58,9 +58,11 @@ def test_names_head(text: str, pattern: str, expected: bool) -> None:
     assert names_head(text, pattern) is expected
 
 
-def make(entry_id: int, label: str, conf: float = 0.5, x: float = 0.0) -> MemoryEntry:
-    return MemoryEntry(id=entry_id, label=label, position=np.array([x, 0.0, 0.0]),
-                       histogram=np.zeros(4, np.float32), confidence=conf)
+def make(entry_id: int, label: str, conf: float = 0.5, x: float = 0.0,
+         labels: dict[str, float] | None = None) -> MemoryEntry:
+    labels = labels or {label: 1.0}
+    return MemoryEntry(id=entry_id, label=top_label(labels), position=np.array([x, 0.0, 0.0]),
+                       histogram=np.zeros(4, np.float32), confidence=conf, labels=labels)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +77,7 @@ def memory() -> tuple[LabelIndex, dict[int, MemoryEntry]]:
     entries = {i: make(i, lab, conf=0.1 * i) for i, lab in enumerate(labels, start=1)}
     index = LabelIndex()
     for e in entries.values():
-        index.add(e.id, e.label)
+        index.add_entry(e)
     return index, entries
 
 
@@ -134,3 +136,31 @@ def test_index_remove_forgets_labels() -> None:
     index.remove(2, "green desk")
     assert index.matching_ids("desk") == set()
     assert index.ids_by_label == {} and index.labels_by_word == {}
+
+
+def test_labels_are_evidence_the_share_decides() -> None:
+    """Called "potted plant" once and "vase" twenty times: a vase candidate, not a plant."""
+    pre = LabelPreprocessor()
+    vase = make(1, "vase", 0.9, labels={"potted plant": 0.5, "vase": 10.0})
+    plant = make(2, "potted plant", 0.2, labels={"potted plant": 3.0, "flower vase": 1.0})
+    entries = {1: vase, 2: plant}
+    index = LabelIndex()
+    for e in entries.values():
+        index.add_entry(e)
+    assert vase.label == "vase"
+    result = query("potted plant", ["plant"], index, entries, pre)
+    assert labels_of(result.entries) == ["potted plant"]
+    assert result.shares == {2: pytest.approx(0.75)}
+    result = query("vase", [], index, entries, pre)
+    assert labels_of(result.entries) == ["vase"]  # 1/4 of the plant's evidence < min_share
+    low = query("vase", [], index, entries, pre, config=QueryConfig(min_share=0.2))
+    assert [e.id for e in low.entries] == [1, 2]
+    assert low.shares[1] == pytest.approx(10 / 10.5) and low.shares[2] == pytest.approx(0.25)
+
+
+def test_rank_by_share_step_then_confidence() -> None:
+    a, b = make(1, "cup", 0.9), make(2, "cup", 0.5)
+    shares = {1: 0.5, 2: 0.95}
+    assert [e.id for e in rank_entries([a, b], shares)] == [2, 1]  # share steps 0.4 < 0.8
+    shares = {1: 0.85, 2: 0.95}
+    assert [e.id for e in rank_entries([a, b], shares)] == [1, 2]  # one step: C decides

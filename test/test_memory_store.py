@@ -1,7 +1,10 @@
-"""MemoryStore: insert / merge branches, validation counters, removal, ids (no ROS)."""
+"""MemoryStore on the paper's association path (S_m among same-label entries): insert / merge
+branches, validation counters, removal, ids (no ROS). The default, label-free instance
+association has its own tests in test_memory_association.py."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import cv2
@@ -11,11 +14,13 @@ import pytest
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.features import OpenCVMatcher
+from oval_ros.memory.matching import AssociationConfig, AssociationMode
 from oval_ros.memory.store import Action, MemoryConfig, MemoryStore
 
 K = CameraIntrinsics(320, 240, 200.0, 200.0, 160.0, 120.0)
 CENTRE_BOX = (96, 56, 224, 184)  # 128 px square, centre pixel = image centre (159.5, 119.5)
 WALL = (90, 120, 150)
+PAPER = MemoryConfig(association=AssociationConfig(mode=AssociationMode.PAPER))
 
 
 def texture(seed: int, size: int = 128) -> np.ndarray:
@@ -58,7 +63,7 @@ def cam(x: float = 0.0, y: float = 0.0) -> np.ndarray:
 
 @pytest.fixture
 def store() -> MemoryStore:
-    return MemoryStore(matcher=CountingMatcher())
+    return MemoryStore(PAPER, matcher=CountingMatcher())
 
 
 def calls(store: MemoryStore) -> int:
@@ -73,8 +78,10 @@ def test_first_observation_is_inserted_with_its_descriptors(store: MemoryStore) 
     assert (out.action, out.entry_id, out.reason) == (Action.INSERTED, 1, "new label")
     e = store.entries()[0]
     assert e.label == "cup" and e.raw_label == "Cups"
-    # Camera 1 m high facing +x, centre pixel (159.5, 119.5), depth 2 m.
-    np.testing.assert_allclose(e.position, [2.0, 0.005, 1.005])
+    # Camera 1 m high facing +x, a 128 px box at 2 m: the median of its depth points.
+    np.testing.assert_allclose(e.position, [2.0, 0.0, 1.0], atol=0.01)
+    assert 1.1 < e.extent < 1.3  # the 5-95 % span of a 1.28 m square
+    assert e.labels == {"cup": pytest.approx(0.9)} and e.extent_views == 1
     assert e.confidence == 1.0
     assert e.histogram.shape == (8, 8, 4) and float(e.histogram.sum()) == pytest.approx(1.0)
     assert len(e.crops) == 1 and e.crops[0].shape == (128, 128, 3)
@@ -137,7 +144,8 @@ def test_ambiguous_band_other_object_is_new(store: MemoryStore) -> None:
 
 
 def test_ambiguous_band_without_feature_matching_is_new() -> None:
-    store = MemoryStore(MemoryConfig(use_feature_matching=False), matcher=CountingMatcher())
+    store = MemoryStore(dataclasses.replace(PAPER, use_feature_matching=False),
+                        matcher=CountingMatcher())
     rgb, depth = frame(texture(1))
     store.insert_detections(rgb, depth, K, cam(), [Detection("cup", 0.9, CENTRE_BOX)], 1.0)
     [out] = store.insert_detections(rgb, depth, K, cam(y=0.5),
@@ -200,8 +208,10 @@ def test_validation_drops_and_counts(store: MemoryStore) -> None:
     }
     assert outs[12].action is Action.INSERTED
     [sofa] = store.entries()
-    # Clipped box centre u = 29.5 lands in the NaN columns: the inner region's depth (2 m).
-    np.testing.assert_allclose(sofa.position[:2], [2.0, -(29.5 - 160.0) * 2.0 / 200.0])
+    # Clipped box centre u = 29.5 lands in the NaN columns: X is the median of the valid
+    # depth points (columns 40-59, median u ~ 49.5) at 2 m.
+    np.testing.assert_allclose(sofa.position[:2], [2.0, -(49.5 - 160.0) * 2.0 / 200.0],
+                               atol=0.02)
     assert sofa.crops[0].shape == (40, 60, 3)
 
 
@@ -224,7 +234,7 @@ def test_remove_by_id(store: MemoryStore) -> None:
 
 def test_ids_are_deterministic() -> None:
     def run() -> list[tuple[str, int | None]]:
-        s = MemoryStore()
+        s = MemoryStore(PAPER)
         out = []
         for k in range(4):
             rgb, depth = frame(texture(k % 2))

@@ -33,7 +33,7 @@ class ScriptedView:
     def __init__(self, omap: ObstacleMap, candidates: Sequence[Candidate] = ()) -> None:
         self.omap = omap
         self.entries = {c.id: c for c in candidates}
-        self.removed: list[int] = []
+        self.rejected: list[tuple[int, list[str]]] = []
 
     def obstacle_map(self) -> ObstacleMap:
         return self.omap
@@ -47,8 +47,8 @@ class ScriptedView:
     def remembered_objects(self) -> list[RememberedObject]:
         return [(c.xy, c.label) for c in self.entries.values()]
 
-    def remove_entry(self, entry_id: int) -> bool:
-        self.removed.append(entry_id)
+    def reject_entry(self, entry_id: int, terms: Sequence[str]) -> bool:
+        self.rejected.append((entry_id, list(terms)))
         return self.entries.pop(entry_id, None) is not None
 
 
@@ -106,14 +106,14 @@ def test_candidate_is_reached_verified_and_stopped_at() -> None:
     assert out.steps == len(actions) == 12 + 6 + 12 + 1
 
 
-def test_failed_verification_removes_the_entry_and_marks_it_tried() -> None:
+def test_failed_verification_rejects_the_entry_for_the_goal_and_marks_it_tried() -> None:
     fake = Candidate(3, "cup", (-2.0, 0.0, 0.8), 0.5)
     view = ScriptedView(free_room(), [fake])
     lifelong = LifelongState()
     agent = OvalAgent(AgentConfig(max_steps=80), view, lifelong, seed=0)
     run = AgentRun(agent, "cup", [])
     drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": []})
-    assert view.removed == [3] and 3 in lifelong.tried_candidates
+    assert view.rejected == [(3, ["cup"])] and (3, "cup") in lifelong.tried_candidates
     assert len(agent.verifications) == 1
     check = agent.verifications[0]
     assert check.phi == 0.0 and check.score == pytest.approx(0.25) and not check.passed

@@ -58,7 +58,7 @@ def test_object_in_another_room_is_found_through_a_frontier() -> None:
     assert WORLD.room_at(x, y, 0).room_type == "living_room"  # type: ignore[union-attr]
 
 
-def test_fake_entry_fails_verification_and_is_removed() -> None:
+def test_fake_entry_fails_verification_and_loses_its_goal_evidence() -> None:
     cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=60))
     with InProcessSystem(WORLD, cfg, seed=3) as system:
         system.lifelong.begin_goal("g")
@@ -67,8 +67,10 @@ def test_fake_entry_fails_verification_and_is_removed() -> None:
         confidence = system.memory.get(fake).confidence  # type: ignore[union-attr]
         assert 0.0 < confidence < 0.8  # S = 0.5 C < 0.4 without a sighting
         r = system.run_episode("toilet", "g", KITCHEN)
-        assert system.memory.get(fake) is None
-        assert fake in system.lifelong.tried_candidates
+        rejected = system.memory.get(fake)
+        assert rejected is not None and "toilet" not in rejected.labels
+        assert rejected.rejections == 1 and system.memory.query("toilet").entries == []
+        assert (fake, "toilet") in system.lifelong.tried_candidates
     assert not r.outcome.stopped and not r.success
     assert r.outcome.candidates_tried == 1
     check = r.verifications[0]

@@ -45,7 +45,7 @@ def test_frontiers_and_paths_survive_the_occupancy_round_trip() -> None:
     np.testing.assert_allclose(pa.points, pb.points, atol=1e-9)
 
 
-def test_candidates_use_the_word_boundary_query_and_removal() -> None:
+def test_candidates_use_the_word_boundary_query_and_rejection() -> None:
     memory = MemoryStore()
     k = CameraIntrinsics.from_hfov(160, 120, math.radians(79.0))
     depth = np.full((120, 160), 2.0, np.float32)
@@ -60,5 +60,10 @@ def test_candidates_use_the_word_boundary_query_and_removal() -> None:
     assert abs(found[0].position[0] - 2.0) < 0.05 and abs(found[0].position[1]) < 0.05
     assert 0.0 < found[0].confidence <= 1.0
     assert sorted(label for _, label in view.remembered_objects()) == ["cupboard", "red mug"]
-    assert view.remove_entry(found[0].id) and not view.remove_entry(found[0].id)
+    assert found[0].share == 1.0
+    # "This entry is not a cup": its cup/mug evidence goes, the object stays remembered.
+    assert view.reject_entry(found[0].id, ["cup", "mug"])
+    assert not view.reject_entry(999, ["cup"])
     assert view.candidates(["cup", "mug"]) == []
+    rejected = memory.get(found[0].id)
+    assert rejected is not None and rejected.labels == {} and rejected.rejections == 1

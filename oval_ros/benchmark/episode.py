@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from oval_ros.benchmark.memory_quality import seen_pixels
 from oval_ros.benchmark.methods import MethodConfig, method_config
 from oval_ros.benchmark.metrics import failure_cause
 from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
@@ -29,6 +30,7 @@ from oval_ros.memory.preprocess import normalise_label
 from oval_ros.memory.synonyms import LexiconLayer, SynonymProvider, SynonymResult
 from oval_ros.navigation.agent import AgentConfig
 from oval_ros.navigation.inprocess import EpisodeResult, InProcessSystem, SystemConfig
+from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import EndReason, TargetKind
 from sim_bridge.episodes import Episode, Group, WorldRef, load_world
 from sim_bridge.ground_truth import floor_ground_truth, is_success
@@ -104,6 +106,11 @@ class BenchSystem(InProcessSystem):
         self.goal_seen_frame = -1
         self._frame = 0
         self._goal_ids: NDArray[np.int64] = np.zeros(0, np.int64)
+        # Evaluator: most pixels each instance covered in one frame (index = instance id).
+        self.max_pixels: NDArray[np.int64] = np.zeros(0, np.int64)
+        # What was seen is forgotten with the memory (a new group, or a baseline's reset).
+        self.lifelong = LifelongState(config.system.lifelong, [
+            self.omap.clear, self.memory.clear_scene, self._forget_seen])
         self._instrument(self.sim, "observe", "render", self._after_observe)
         self._instrument(self.sim, "step", "sim_step")
         self._instrument(self.labeller, "label", "labeller")
@@ -129,8 +136,13 @@ class BenchSystem(InProcessSystem):
 
         setattr(target, method, timed)
 
+    def _forget_seen(self) -> None:
+        self.max_pixels = np.zeros(0, np.int64)
+
     def _after_observe(self, obs: Observation) -> None:
-        """Evaluator: was an instance of the goal visible (>= min_pixels) in this frame?"""
+        """Evaluator: was an instance of the goal visible (>= min_pixels) in this frame, and
+        how much of every instance did it show?"""
+        self.max_pixels = seen_pixels(self.max_pixels, obs.seg)
         if self.goal_seen_frame < 0 and self._goal_ids.size:
             if int(np.isin(obs.seg, self._goal_ids).sum()) >= self.min_visible_pixels:
                 self.goal_seen_frame = self._frame
@@ -147,6 +159,7 @@ class BenchSystem(InProcessSystem):
         if self.switches.reset_memory_each_goal:
             self.memory.clear_scene()
             self.lifelong.tried_candidates.clear()
+            self._forget_seen()
         self._goal_ids = np.array([o.instance_id for o in self.world.objects_of(goal)],
                                   dtype=np.int64)
         self.goal_seen_frame = -1

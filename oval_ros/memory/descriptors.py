@@ -8,7 +8,7 @@ centre pixel p̄_c is :attr:`oval_ros.detections.Detection.center`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -17,6 +17,31 @@ from numpy.typing import NDArray
 from oval_ros.geometry import CameraIntrinsics, FloatArray, backproject_pixels, transform_points
 
 Box = tuple[int, int, int, int]
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """How an object's position and extent are estimated from the depth points of its box.
+
+    ``max_samples``: box pixels sampled on a regular grid (bounds the cost per detection).
+    ``band_min`` / ``band_factor``: a pixel is on the object when its depth is within
+    ``band_min + band_factor · w`` of the box's central depth D(p̄_c), w the larger side
+    of the box in metres at that depth (background seen past the object's edges falls
+    outside; an object seen end-on is deeper than wide, hence the factor 1).
+    ``floor_clearance``: points less than this above the floor are the floor around the
+    object's base, not the object (dropped when the floor height is known).
+    ``low_pct`` / ``high_pct``: the robust span of the points along each map axis.
+    ``border_px``: a box this close to the image border is truncated (its extent is a
+    lower bound).
+    """
+
+    max_samples: int = 400
+    band_min: float = 0.15
+    band_factor: float = 1.0
+    floor_clearance: float = 0.05
+    low_pct: float = 5.0
+    high_pct: float = 95.0
+    border_px: int = 1
 
 
 @dataclass(frozen=True)
@@ -41,6 +66,21 @@ class DescriptorConfig:
     hist_bins: tuple[int, int, int] = (8, 8, 4)
     depth_window: int = 2
     inner_fraction: float = 0.5
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+
+
+@dataclass(frozen=True)
+class ObjectGeometry:
+    """Robust descriptors of one observed object, map frame, metres.
+
+    ``position``: per-axis median of the object's depth points (X of the entry);
+    ``extent``: the larger of its horizontal diagonal and its height (robust span);
+    ``truncated``: the box touched the image border, so ``extent`` is a lower bound.
+    """
+
+    position: FloatArray
+    extent: float
+    truncated: bool
 
 
 def box_center(box: Box) -> tuple[float, float]:
@@ -100,6 +140,51 @@ def object_position(
     p_opt = backproject_pixels(np.array([u]), np.array([v]), np.array([d]), intrinsics)
     result: FloatArray = transform_points(t_map_optical, p_opt)[0]
     return result
+
+
+def object_geometry(
+    depth: NDArray[np.floating],
+    box: Box,
+    intrinsics: CameraIntrinsics,
+    t_map_optical: FloatArray,
+    depth_at_centre: float,
+    config: GeometryConfig,
+    floor_z: float | None = None,
+) -> ObjectGeometry | None:
+    """Position X and extent of the object in ``box`` from the box's depth points.
+
+    The box-centre pixel alone (the paper's X) moves by decimetres between views of a
+    large object and lands on the background when the centre misses a thin one; the median
+    of the points whose depth lies within a band around D(p̄_c) does neither. Points
+    within ``floor_clearance`` of ``floor_z`` (map z of the floor, when known) are dropped
+    unless nothing else is left. None when no sampled pixel is on the object.
+    """
+    x0, y0, x1, y1 = box
+    bw, bh = x1 - x0, y1 - y0
+    step = max(1, math.ceil(math.sqrt(bw * bh / max(1, config.max_samples))))
+    rows = np.arange(y0 + (bh - 1) % step // 2, y1, step)
+    cols = np.arange(x0 + (bw - 1) % step // 2, x1, step)
+    patch = np.asarray(depth[np.ix_(rows, cols)], dtype=np.float64)
+    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * depth_at_centre
+    band = config.band_min + config.band_factor * side_m
+    on_object = np.isfinite(patch) & (np.abs(patch - depth_at_centre) <= band)
+    if not on_object.any():
+        return None
+    r_idx, c_idx = np.nonzero(on_object)
+    p_opt = backproject_pixels(cols[c_idx].astype(np.float64), rows[r_idx].astype(np.float64),
+                               patch[on_object], intrinsics)
+    points = transform_points(t_map_optical, p_opt)
+    if floor_z is not None:
+        above = points[:, 2] >= floor_z + config.floor_clearance
+        if above.any():
+            points = points[above]
+    position = np.median(points, axis=0)
+    low, high = np.percentile(points, [config.low_pct, config.high_pct], axis=0)
+    span = high - low
+    extent = float(max(math.hypot(span[0], span[1]), span[2]))
+    b = config.border_px
+    truncated = x0 < b or y0 < b or x1 > intrinsics.width - b or y1 > intrinsics.height - b
+    return ObjectGeometry(position, extent, truncated)
 
 
 def hsv_histogram(rgb: NDArray[np.uint8], bins: tuple[int, int, int]) -> NDArray[np.float32]:

@@ -32,7 +32,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-from oval_ros.geometry import FloatArray
+from oval_ros.geometry import CameraIntrinsics, FloatArray
 from oval_ros.memory.descriptors import histogram_intersection
 
 
@@ -87,3 +87,95 @@ def screen(score: float, config: MatchConfig) -> Decision:
     if score < config.tau_l:
         return Decision.NEW
     return Decision.AMBIGUOUS
+
+
+class AssociationMode(Enum):
+    """How observations find their entry: ``INSTANCE`` (ours, the default) associates by
+    where and how big the object is, whatever its label; ``PAPER`` is the paper's S_m
+    screening among entries of the same label."""
+
+    INSTANCE = "instance"
+    PAPER = "paper"
+
+
+@dataclass(frozen=True)
+class AssociationConfig:
+    """Label-free instance association of observation j with entry i (all lengths m).
+
+    Same object when the centres are within the gate ``gate_min + gate_factor · e`` (e the
+    smaller extent; the entry's when j's box was truncated), the sizes are within
+    ``max_size_ratio`` of each other, the scene descriptors agree (the best Sim(H) over
+    the entry's views is at least ``scene_min``: a view of another room) and the frame
+    does not show a surface in front of the entry's X by more than half its extent plus
+    ``occlusion_margin`` (:func:`occluded`: objects on either side of a wall are near in
+    space, but from where j is seen the wall hides i). Within ``band_factor`` gates, with
+    the rest agreeing, the local-feature matcher decides (the paper's τ_M band); farther is
+    a new object. After a merge, entries that now pass the same test against the merged
+    one are absorbed into it (views of one object that started apart).
+    """
+
+    mode: AssociationMode = AssociationMode.INSTANCE
+    gate_min: float = 0.15
+    gate_factor: float = 0.5
+    max_size_ratio: float = 4.0
+    scene_min: float = 0.1
+    band_factor: float = 2.0
+    occlusion_margin: float = 0.1
+
+
+def association_gate(extent_i: float, extent_j: float, j_truncated: bool,
+                     config: AssociationConfig) -> float:
+    """Largest centre distance of one object's views: gate_min + gate_factor · e (m)."""
+    size = extent_i if j_truncated else min(extent_i, extent_j)
+    return config.gate_min + config.gate_factor * max(0.0, size)
+
+
+def sizes_compatible(extent_i: float, i_exact: bool, extent_j: float, j_truncated: bool,
+                     config: AssociationConfig) -> bool:
+    """Whether two extents can be one object: within ``max_size_ratio`` of each other; a
+    truncated view (a lower bound) only must not be much larger, an entry known only from
+    truncated views only must not be much smaller. Unknown (0) extents always fit."""
+    if extent_i <= 0.0 or extent_j <= 0.0:
+        return True
+    rho = config.max_size_ratio
+    if j_truncated:
+        return extent_j <= rho * extent_i if i_exact else True
+    if not i_exact:
+        return extent_i <= rho * extent_j
+    return max(extent_i, extent_j) <= rho * min(extent_i, extent_j)
+
+
+def scene_similarity(views: list[NDArray[np.float32]], h_j: NDArray[np.floating]) -> float:
+    """max over the entry's views of Sim(H_view, H_j) (histogram intersection)."""
+    return max((histogram_intersection(v, h_j) for v in views), default=0.0)
+
+
+def association_score(sim: float, distance: float, gate: float, config: MatchConfig
+                      ) -> float:
+    """The paper's weighting of scene similarity and nearness, nearness measured in gates:
+    (λ_H·Sim + λ_X·(1 − d / gate)) / (λ_H + λ_X); ranks the entries that pass the gate."""
+    near = 1.0 - distance / gate
+    return (config.lambda_h * sim + config.lambda_x * near) / (config.lambda_h + config.lambda_x)
+
+
+def occluded(point: FloatArray, depth: NDArray[np.floating], intrinsics: CameraIntrinsics,
+             t_map_optical: FloatArray, margin: float) -> bool:
+    """Whether a remembered position X lies behind what this frame sees along its ray.
+
+    X is projected into the image; when the frame's depth there (median of a 3x3 window's
+    finite values) is nearer than X's own depth by more than ``margin`` (m), a surface
+    stands in front of X: an object seen in this frame cannot be the one at X. Points
+    behind the camera, outside the image or with no finite depth give no evidence (False).
+    """
+    rot, trans = t_map_optical[:3, :3], t_map_optical[:3, 3]
+    p = rot.T @ (np.asarray(point[:3], dtype=np.float64) - trans)
+    if p[2] <= 1e-6:
+        return False
+    u = intrinsics.fx * p[0] / p[2] + intrinsics.cx
+    v = intrinsics.fy * p[1] / p[2] + intrinsics.cy
+    col, row = round(u), round(v)
+    if not (0 <= col < intrinsics.width and 0 <= row < intrinsics.height):
+        return False
+    window = depth[max(row - 1, 0): row + 2, max(col - 1, 0): col + 2]
+    finite = window[np.isfinite(window)]
+    return bool(finite.size) and float(np.median(finite)) < p[2] - margin

@@ -7,10 +7,17 @@ also keeps the last commits through a power cut, because it fsyncs the WAL at ev
 commit; NORMAL may roll them back. The memory commits a handful of rows per camera frame,
 so the fsync is affordable (see benchmarks/bench_memory.py) and FULL is the default.
 
-Schema: ``meta(key, value)`` holds ``next_id`` (the entry-id counter, so ids are
-deterministic across runs); ``entries`` one row per entry with its scene key
-(scene/floor group); ``crops`` the image buffer as PNG blobs keyed by (entry id, crop
-sequence number, see :class:`MemoryEntry.crops_total`).
+Schema (version :data:`SCHEMA_VERSION`): ``meta(key, value)`` holds ``schema_version`` and
+``next_id`` (the entry-id counter, so ids are deterministic across runs); ``entries`` one
+row per entry with its scene key (scene/floor group), its label evidence as a JSON list of
+[label, weight] pairs (first seen first), extent and scene views (float32 histograms
+back to back); ``crops`` the image buffer as PNG blobs keyed by (entry id, crop sequence
+number, see :class:`MemoryEntry.crops_total`).
+
+Version 1 files (no ``schema_version``, one label per entry) are migrated in place when
+opened, in one transaction: the entry's label becomes its only evidence (weight C ×
+observations), its histogram its only view, its extent unknown (0). A file written by a
+newer version is refused with :class:`SchemaError`, never misread.
 """
 
 from __future__ import annotations
@@ -26,6 +33,13 @@ import numpy as np
 
 from oval_ros.memory.entry import Crop, MemoryEntry
 
+SCHEMA_VERSION = 2
+
+
+class SchemaError(RuntimeError):
+    """The file's schema is not one this version can read."""
+
+
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS entries (
@@ -33,15 +47,25 @@ CREATE TABLE IF NOT EXISTS entries (
     raw_label TEXT NOT NULL, x REAL NOT NULL, y REAL NOT NULL, z REAL NOT NULL,
     hist BLOB NOT NULL, hist_shape TEXT NOT NULL, confidence REAL NOT NULL,
     first_seen REAL NOT NULL, last_seen REAL NOT NULL, observations INTEGER NOT NULL,
-    crops_total INTEGER NOT NULL);
+    crops_total INTEGER NOT NULL, labels TEXT NOT NULL DEFAULT '[]',
+    extent REAL NOT NULL DEFAULT 0, extent_views INTEGER NOT NULL DEFAULT 0,
+    position_weight REAL NOT NULL DEFAULT 0, views BLOB NOT NULL DEFAULT x'',
+    rejections INTEGER NOT NULL DEFAULT 0);
 CREATE INDEX IF NOT EXISTS entries_scene ON entries(scene_key);
 CREATE TABLE IF NOT EXISTS crops (
     entry_id INTEGER NOT NULL REFERENCES entries(id) ON DELETE CASCADE,
     seq INTEGER NOT NULL, png BLOB NOT NULL, PRIMARY KEY (entry_id, seq));
 """
+_V2_COLUMNS = (
+    ("labels", "TEXT NOT NULL DEFAULT '[]'"), ("extent", "REAL NOT NULL DEFAULT 0"),
+    ("extent_views", "INTEGER NOT NULL DEFAULT 0"),
+    ("position_weight", "REAL NOT NULL DEFAULT 0"), ("views", "BLOB NOT NULL DEFAULT x''"),
+    ("rejections", "INTEGER NOT NULL DEFAULT 0"),
+)
 _ENTRY_COLUMNS = (
     "id, scene_key, label, raw_label, x, y, z, hist, hist_shape, confidence, "
-    "first_seen, last_seen, observations, crops_total"
+    "first_seen, last_seen, observations, crops_total, labels, extent, extent_views, "
+    "position_weight, views, rejections"
 )
 
 # An upsert, not INSERT OR REPLACE: REPLACE deletes the old row and would cascade its crops.
@@ -75,7 +99,47 @@ class MemoryDB:
         self._conn.execute("PRAGMA journal_mode=WAL")
         self._conn.execute(f"PRAGMA synchronous={synchronous}")
         self._conn.execute("PRAGMA foreign_keys=ON")
-        self._conn.executescript(_SCHEMA)
+        self._prepare_schema()
+
+    def _prepare_schema(self) -> None:
+        """Create a new file, migrate a version-1 one, refuse a newer one."""
+        tables = {r[0] for r in self._conn.execute(
+            "SELECT name FROM sqlite_master WHERE type='table'")}
+        version = 0
+        if "meta" in tables:
+            row = self._conn.execute(
+                "SELECT value FROM meta WHERE key='schema_version'").fetchone()
+            version = int(row[0]) if row else 1
+        elif "entries" in tables:
+            version = 1
+        if version > SCHEMA_VERSION:
+            self._conn.close()
+            raise SchemaError(f"{self.path}: memory schema version {version} is newer than "
+                              f"this OVAL's {SCHEMA_VERSION}; upgrade OVAL to read it")
+        with self._transaction() as conn:
+            if version == 1:
+                self._migrate_v1(conn)
+            else:
+                # executescript would COMMIT first: run the statements one by one.
+                for statement in filter(str.strip, _SCHEMA.split(";")):
+                    conn.execute(statement)
+            conn.execute("INSERT INTO meta (key, value) VALUES ('schema_version', ?) ON "
+                         "CONFLICT(key) DO UPDATE SET value=excluded.value",
+                         (str(SCHEMA_VERSION),))
+
+    @staticmethod
+    def _migrate_v1(conn: sqlite3.Connection) -> None:
+        """Version 1 → 2: add the evidence columns and fill them from the single label."""
+        conn.execute("CREATE TABLE IF NOT EXISTS meta "
+                     "(key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+        for name, decl in _V2_COLUMNS:
+            conn.execute(f"ALTER TABLE entries ADD COLUMN {name} {decl}")
+        rows = conn.execute(
+            "SELECT id, label, confidence, observations, hist FROM entries").fetchall()
+        conn.executemany(
+            "UPDATE entries SET labels=?, views=?, position_weight=? WHERE id=?",
+            [(json.dumps([[label, conf * obs]]), hist, conf * obs, eid)
+             for eid, label, conf, obs, hist in rows])
 
     @contextmanager
     def _transaction(self) -> Iterator[sqlite3.Connection]:
@@ -94,14 +158,17 @@ class MemoryDB:
 
     def _write(self, conn: sqlite3.Connection, entry: MemoryEntry, new_crops: int) -> None:
         conn.execute(
-            f"INSERT INTO entries ({_ENTRY_COLUMNS}) "
-            "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT(id) DO UPDATE SET "
-            + _UPSERT,
+            f"INSERT INTO entries ({_ENTRY_COLUMNS}) VALUES ({', '.join('?' * 20)}) "
+            "ON CONFLICT(id) DO UPDATE SET " + _UPSERT,
             (entry.id, entry.scene_key, entry.label, entry.raw_label,
              *(float(c) for c in entry.position[:3]),
              np.ascontiguousarray(entry.histogram, np.float32).tobytes(),
              ",".join(str(n) for n in entry.histogram.shape), float(entry.confidence),
-             entry.first_seen, entry.last_seen, entry.observations, entry.crops_total),
+             entry.first_seen, entry.last_seen, entry.observations, entry.crops_total,
+             json.dumps([[k, w] for k, w in entry.labels.items()]), float(entry.extent),
+             entry.extent_views, float(entry.position_weight),
+             b"".join(np.ascontiguousarray(v, np.float32).tobytes() for v in entry.views),
+             entry.rejections),
         )
         first_kept = entry.crops_total - len(entry.crops)
         conn.execute("DELETE FROM crops WHERE entry_id=? AND seq<?", (entry.id, first_kept))
@@ -160,14 +227,20 @@ class MemoryDB:
             crops.setdefault(entry_id, []).append(decode_png(png))
         out = []
         for (eid, key, label, raw, x, y, z, hist, shape, conf, first, last, obs,
-             total) in rows:
+             total, labels, extent, extent_views, position_weight, views, rejections) in rows:
             dims = tuple(int(n) for n in shape.split(","))
+            size = int(np.prod(dims))
+            flat = np.frombuffer(views, np.float32)
             out.append(MemoryEntry(
                 id=eid, label=label, position=np.array([x, y, z]),
                 histogram=np.frombuffer(hist, np.float32).reshape(dims).copy(),
                 confidence=conf, crops=crops.get(eid, []), first_seen=first,
                 last_seen=last, observations=obs, scene_key=key, raw_label=raw,
-                crops_total=total,
+                crops_total=total, labels={str(k): float(w) for k, w in json.loads(labels)},
+                extent=extent, extent_views=extent_views, position_weight=position_weight,
+                views=[flat[k: k + size].reshape(dims).copy()
+                       for k in range(0, flat.size - size + 1, size)] if size else [],
+                rejections=rejections,
             ))
         return out
 
@@ -181,13 +254,16 @@ class MemoryDB:
         where, args = ("WHERE e.scene_key=?", (scene_key,)) if scene_key else ("", ())
         rows = self._conn.execute(
             "SELECT e.id, e.scene_key, e.label, e.raw_label, e.x, e.y, e.z, e.confidence, "
-            "e.first_seen, e.last_seen, e.observations, "
+            "e.first_seen, e.last_seen, e.observations, e.labels, e.extent, e.rejections, "
             "(SELECT count(*) FROM crops c WHERE c.entry_id = e.id) "
             f"FROM entries e {where} ORDER BY e.id", args,
         ).fetchall()
         keys = ("id", "scene_key", "label", "raw_label", "x", "y", "z", "confidence",
-                "first_seen", "last_seen", "observations", "crops")
+                "first_seen", "last_seen", "observations", "labels", "extent", "rejections",
+                "crops")
         records = [dict(zip(keys, r, strict=True)) for r in rows]
+        for record in records:
+            record["labels"] = dict(json.loads(record["labels"]))
         Path(path).write_text(json.dumps(records, indent=1))
         return len(rows)
 

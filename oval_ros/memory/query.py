@@ -1,15 +1,19 @@
-"""Goal query over the memory: KMP on word boundaries, ranked by confidence then distance.
+"""Goal query over the memory: KMP on word boundaries over each entry's label evidence.
 
-An entry matches a query when the goal G or one of its synonyms Ḡ, normalised like labels,
-occurs in the entry's normalised label S on word boundaries as its head, i.e. at its end
-(paper §III-D: "desk" finds "green desk"; here "cup" does not find "cupboard" and "tv"
-does not find "tv remote", see :func:`oval_ros.memory.kmp.names_head`). A term that is
-refused by the label pre-processor (empty, too long, junk such as "wall") is not searched
-and is reported.
+An entry's labels are evidence, not its key (paper §I: "visual features as the indexing
+key"): every label it was seen with keeps a weight. A label names a query when the goal G
+or one of its synonyms Ḡ, normalised like labels, occurs in it on word boundaries as its
+head, i.e. at its end (paper §III-D: "desk" finds "green desk"; here "cup" does not find
+"cupboard" and "tv" does not find "tv remote", see :func:`oval_ros.memory.kmp.names_head`).
+An entry is a candidate when the share of its evidence on labels naming the query is at
+least ``min_share``: one called "potted plant" once and "vase" twenty times is a vase,
+not a plant. Candidates rank by that share (in steps of ``share_step``, so that 0.95 and
+1.0 tie), then confidence C, then distance. A term refused by the label pre-processor
+(empty, too long, junk such as "wall") is not searched and is reported.
 
 Speed: :class:`LabelIndex` keeps label → entry ids and word → labels, so a term is run
 through KMP only against the distinct labels holding its first word, and remembers each
-(term, label) answer; a query then costs little more than sorting its hits.
+(term, label) answer; a query then costs little more than summing its hits' shares.
 """
 
 from __future__ import annotations
@@ -24,12 +28,22 @@ from oval_ros.memory.preprocess import LabelPreprocessor
 
 
 @dataclass(frozen=True)
+class QueryConfig:
+    """Candidate rule and ranking (see the module docstring)."""
+
+    min_share: float = 0.3
+    share_step: float = 0.2
+
+
+@dataclass(frozen=True)
 class QueryResult:
-    """Matching entries, best first; the terms searched; refused terms and their reasons."""
+    """Matching entries, best first; each one's share of evidence naming the query (by id);
+    the terms searched; refused terms and their reasons."""
 
     entries: list[MemoryEntry]
     terms: tuple[str, ...]
     rejected: dict[str, str] = field(default_factory=dict)
+    shares: dict[int, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -40,8 +54,18 @@ class LabelIndex:
     labels_by_word: dict[str, set[str]] = field(default_factory=dict)
     _cache: dict[tuple[str, str], bool] = field(default_factory=dict)
 
+    def add_entry(self, entry: MemoryEntry) -> None:
+        """Index an entry under every label of its evidence."""
+        for label in entry.labels:
+            self.add(entry.id, label)
+
+    def remove_entry(self, entry: MemoryEntry) -> None:
+        """Drop an entry from under every label of its evidence."""
+        for label in entry.labels:
+            self.remove(entry.id, label)
+
     def add(self, entry_id: int, label: str) -> None:
-        """Index one entry under its label."""
+        """Index one entry under one label."""
         ids = self.ids_by_label.setdefault(label, set())
         if not ids:
             for word in label.split():
@@ -62,20 +86,27 @@ class LabelIndex:
                 if not labels:
                     del self.labels_by_word[word]
 
-    def matching_ids(self, term: str) -> set[int]:
-        """Ids of entries whose label has ``term`` as its head (KMP-verified)."""
+    def matching_labels(self, term: str) -> set[str]:
+        """Indexed labels that have ``term`` as their head (KMP-verified)."""
         words = term.split()
         if not words:
             return set()
         pi = prefix_function(term)
-        found: set[int] = set()
+        found: set[str] = set()
         for label in self.labels_by_word.get(words[0], ()):
             key = (term, label)
             hit = self._cache.get(key)
             if hit is None:
                 hit = self._cache[key] = names_head(label, term, pi)
             if hit:
-                found |= self.ids_by_label[label]
+                found.add(label)
+        return found
+
+    def matching_ids(self, term: str) -> set[int]:
+        """Ids of entries with a label that has ``term`` as its head."""
+        found: set[int] = set()
+        for label in self.matching_labels(term):
+            found |= self.ids_by_label[label]
         return found
 
 
@@ -94,19 +125,39 @@ def query_terms(
     return tuple(terms), rejected
 
 
+def share_step_of(share: float, step: float) -> float:
+    """``share`` rounded down to a multiple of ``step`` (the rank key before C)."""
+    return math.floor(share / step + 1e-9) * step
+
+
+def goal_share(entry: MemoryEntry, names: set[str]) -> float:
+    """Share of the entry's label evidence on labels in ``names`` (0 with no evidence)."""
+    total = entry.total_evidence()
+    if total <= 0.0:
+        return 0.0
+    return sum(w for label, w in entry.labels.items() if label in names) / total
+
+
 def rank_entries(
-    entries: Iterable[MemoryEntry], position: Sequence[float] | None = None
+    entries: Iterable[MemoryEntry],
+    shares: Mapping[int, float] | None = None,
+    position: Sequence[float] | None = None,
+    config: QueryConfig | None = None,
 ) -> list[MemoryEntry]:
-    """Highest confidence first, then nearest to ``position`` (its first 2 or 3 axes)."""
+    """Largest share first (in ``share_step`` steps), then highest confidence, then nearest
+    to ``position`` (its first 2 or 3 axes), then id."""
+    step = (config or QueryConfig()).share_step
+
+    def bucket(e: MemoryEntry) -> float:
+        return -share_step_of((shares or {}).get(e.id, 1.0), step)
 
     if position is None:
-        return sorted(entries, key=lambda e: (-e.confidence, e.id))
+        return sorted(entries, key=lambda e: (bucket(e), -e.confidence, e.id))
     target = [float(c) for c in position]
     n = len(target)
     # tolist() then math.dist: about 3x faster than numpy element access per entry.
-    return sorted(
-        entries, key=lambda e: (-e.confidence, math.dist(target, e.position.tolist()[:n]), e.id)
-    )
+    return sorted(entries, key=lambda e: (
+        bucket(e), -e.confidence, math.dist(target, e.position.tolist()[:n]), e.id))
 
 
 def query(
@@ -116,10 +167,19 @@ def query(
     entries: Mapping[int, MemoryEntry],
     preprocessor: LabelPreprocessor,
     position: Sequence[float] | None = None,
+    config: QueryConfig | None = None,
 ) -> QueryResult:
-    """Entries whose label has G or any of Ḡ as its head, ranked by :func:`rank_entries`."""
+    """Entries with at least ``min_share`` of their evidence on labels that have G or any
+    of Ḡ as their head, ranked by :func:`rank_entries`."""
+    cfg = config or QueryConfig()
     terms, rejected = query_terms(goal, synonyms, preprocessor)
-    ids: set[int] = set()
+    names: set[str] = set()
     for term in terms:
-        ids |= index.matching_ids(term)
-    return QueryResult(rank_entries((entries[i] for i in ids), position), terms, rejected)
+        names |= index.matching_labels(term)
+    ids: set[int] = set()
+    for label in names:
+        ids |= index.ids_by_label[label]
+    shares = {i: goal_share(entries[i], names) for i in ids}
+    hits = [entries[i] for i in ids if shares[i] >= cfg.min_share - 1e-12]
+    kept = {e.id: shares[e.id] for e in hits}
+    return QueryResult(rank_entries(hits, kept, position, cfg), terms, rejected, kept)

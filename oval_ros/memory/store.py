@@ -1,9 +1,14 @@
 """The open-semantic memory: detections in, entries inserted or merged, queries out.
 
 Pipeline per detection (paper §III-C): validation → label pre-processing (keyword
-filter) → descriptors X, H, C and crop → S_m screening against stored entries of the same
-normalised label → feature matching in the ambiguous band → insert or merge; each change
-is committed to SQLite when the store has a database.
+filter) → descriptors X (with the object's extent), H, C and crop → instance association
+→ feature matching in the ambiguous band → insert or merge; each change is committed to
+SQLite when the store has a database.
+
+Association (:class:`~oval_ros.memory.matching.AssociationMode`): ``INSTANCE`` (default)
+compares j with every entry near it, whatever their labels (labels are evidence, merged
+into the entry's distribution); ``PAPER`` is the paper's rule, S_m screening among entries
+whose top label equals j's.
 
 Validation, each failure dropped and counted under a fixed reason in :attr:`dropped`:
 score NaN/inf (``score_not_finite``) or outside [0, 1] (``score_out_of_range``); a
@@ -38,14 +43,35 @@ from oval_ros.memory.descriptors import (
     confidence,
     depth_at_box_centre,
     hsv_histogram,
-    object_position,
+    object_geometry,
 )
-from oval_ros.memory.entry import EntryConfig, MemoryEntry, make_crop, merge_entry
+from oval_ros.memory.entry import (
+    EntryConfig,
+    EvidenceConfig,
+    MemoryEntry,
+    make_crop,
+    merge_entry,
+    observation_weight,
+    reject_terms,
+)
 from oval_ros.memory.features import FeatureConfig, FeatureMatcher, OpenCVMatcher
-from oval_ros.memory.matching import Decision, MatchConfig, screen, similarity_score
+from oval_ros.memory.matching import (
+    AssociationConfig,
+    AssociationMode,
+    Decision,
+    MatchConfig,
+    association_gate,
+    association_score,
+    occluded,
+    scene_similarity,
+    screen,
+    similarity_score,
+    sizes_compatible,
+)
 from oval_ros.memory.persistence import MemoryDB
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
-from oval_ros.memory.query import LabelIndex, QueryResult, query
+from oval_ros.memory.query import LabelIndex, QueryConfig, QueryResult, query, query_terms
+from oval_ros.memory.spatial import SpatialGrid
 
 REASON_SCORE_NOT_FINITE = "score_not_finite"
 REASON_SCORE_RANGE = "score_out_of_range"
@@ -61,11 +87,26 @@ class MemoryConfig:
     labels: LabelConfig = field(default_factory=LabelConfig)
     descriptors: DescriptorConfig = field(default_factory=DescriptorConfig)
     match: MatchConfig = field(default_factory=MatchConfig)
+    association: AssociationConfig = field(default_factory=AssociationConfig)
     entry: EntryConfig = field(default_factory=EntryConfig)
+    evidence: EvidenceConfig = field(default_factory=EvidenceConfig)
+    query: QueryConfig = field(default_factory=QueryConfig)
     features: FeatureConfig = field(default_factory=FeatureConfig)
     use_feature_matching: bool = True
     exclude_same_frame: bool = True
     synchronous: str = "FULL"
+    # Camera height above the floor (m): floor_z = camera z − this, so that floor points
+    # around an object's base are left out of its position; None: floor unknown.
+    camera_height: float | None = 0.88
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The frame an observation comes from (for the association's occlusion test)."""
+
+    depth: NDArray[np.floating]
+    intrinsics: CameraIntrinsics
+    t_map_optical: FloatArray
 
 
 class Action(Enum):
@@ -108,6 +149,8 @@ class MemoryStore:
         self.dropped: Counter[str] = Counter()
         self._entries: dict[int, MemoryEntry] = {}
         self._index = LabelIndex()
+        self._grid = SpatialGrid()
+        self._max_extent = 0.0
         self._next_id = self.db.next_id() if self.db else 1
         self.scene_key = scene_key
         self.load_scene(scene_key)
@@ -116,8 +159,7 @@ class MemoryStore:
     def load_scene(self, scene_key: str) -> int:
         """Make ``scene_key`` current, with its entries from the database; returns count."""
         self.scene_key = scene_key
-        self._entries.clear()
-        self._index = LabelIndex()
+        self._forget_all()
         for e in self.db.load_scene(scene_key) if self.db else []:
             self._add(e)
         return len(self._entries)
@@ -138,8 +180,7 @@ class MemoryStore:
         current = key == self.scene_key
         count = self.db.clear_scene(key) if self.db else (len(self._entries) if current else 0)
         if current:
-            self._entries.clear()
-            self._index = LabelIndex()
+            self._forget_all()
         return count
 
     def close(self) -> None:
@@ -162,24 +203,56 @@ class MemoryStore:
         return self._entries.get(entry_id)
 
     def remove(self, entry_id: int) -> bool:
-        """Remove an entry (verification failed, or a user asked); False if unknown."""
+        """Remove an entry (a user asked: the object is gone); False if unknown."""
         entry = self._entries.pop(entry_id, None)
         if entry is None:
             return False
-        self._index.remove(entry_id, entry.label)
+        self._index.remove_entry(entry)
+        self._grid.remove(entry_id)
         if self.db:
             self.db.delete(entry_id)
         return True
 
+    def reject(self, entry_id: int, goal: str, synonyms: Iterable[str] = ()
+               ) -> list[str] | None:
+        """Verification failed here: "this entry is not a <goal>". The evidence of its
+        labels naming the goal or a synonym is discounted (the object stays remembered).
+        Returns those labels; None if the entry is unknown."""
+        entry = self._entries.get(entry_id)
+        if entry is None:
+            return None
+        terms, _ = query_terms(goal, synonyms, self.preprocessor)
+        names: set[str] = set()
+        for t in terms:
+            names |= self._index.matching_labels(t)
+        discounted = sorted(names & set(entry.labels))
+        for label in reject_terms(entry, discounted, self.config.evidence):
+            self._index.remove(entry_id, label)
+        if self.db:
+            self.db.update(entry, 0)
+        return discounted
+
     def query(
         self, goal: str, synonyms: Iterable[str] = (), position: Sequence[float] | None = None
     ) -> QueryResult:
-        """Entries whose label has the goal or a synonym as its head, best first."""
-        return query(goal, synonyms, self._index, self._entries, self.preprocessor, position)
+        """Entries whose evidence mostly names the goal or a synonym, best first."""
+        return query(goal, synonyms, self._index, self._entries, self.preprocessor, position,
+                     self.config.query)
 
     def _add(self, entry: MemoryEntry) -> None:
         self._entries[entry.id] = entry
-        self._index.add(entry.id, entry.label)
+        self._index.add_entry(entry)
+        self._place(entry)
+
+    def _place(self, entry: MemoryEntry) -> None:
+        self._grid.put(entry.id, float(entry.position[0]), float(entry.position[1]))
+        self._max_extent = max(self._max_extent, entry.extent)
+
+    def _forget_all(self) -> None:
+        self._entries.clear()
+        self._index = LabelIndex()
+        self._grid.clear()
+        self._max_extent = 0.0
 
     # --- insertion ------------------------------------------------------------------------
     def insert_detections(
@@ -199,6 +272,7 @@ class MemoryStore:
             raise ValueError("colour, depth and intrinsics sizes differ")
         scene_hist: NDArray[np.float32] | None = None
         touched: set[int] = set()
+        frame = Frame(depth, intrinsics, t_map_optical)
         outcomes = []
         for det in detections:
             new = self._observation(rgb, depth, intrinsics, t_map_optical, det, stamp)
@@ -209,7 +283,8 @@ class MemoryStore:
             if scene_hist is None:
                 scene_hist = hsv_histogram(rgb, self.config.descriptors.hist_bins)
             new.histogram = scene_hist
-            outcome = self._insert_or_merge(new, touched)
+            new.views = [scene_hist]
+            outcome = self._insert_or_merge(new, touched, frame)
             if outcome.entry_id is not None:
                 touched.add(outcome.entry_id)
             outcomes.append(outcome)
@@ -240,24 +315,117 @@ class MemoryStore:
             return REASON_OUTSIDE
         cfg = self.config.descriptors
         d = depth_at_box_centre(depth, box, cfg.depth_window, cfg.inner_fraction)
-        position = object_position(
-            depth, box, intrinsics, t_map_optical, cfg.depth_window, cfg.inner_fraction
-        )
-        if d is None or position is None:
+        height = self.config.camera_height
+        floor_z = None if height is None else float(t_map_optical[2, 3]) - height
+        geometry = None if d is None else object_geometry(
+            depth, box, intrinsics, t_map_optical, d, cfg.geometry, floor_z)
+        if d is None or geometry is None:
             return REASON_NO_DEPTH
         crop = make_crop(rgb, box, self.config.entry.crop_max_side)
         sigma = cfg.sigma * intrinsics.width / cfg.sigma_reference_width
+        c = confidence(box, d, (intrinsics.width, intrinsics.height), sigma)
+        weight = observation_weight(det.score, c, self.config.evidence)
         return MemoryEntry(
-            id=-1, label=check.label, position=position,
-            histogram=np.zeros(0, np.float32),
-            confidence=confidence(box, d, (intrinsics.width, intrinsics.height), sigma),
+            id=-1, label=check.label, position=geometry.position,
+            histogram=np.zeros(0, np.float32), confidence=c,
             crops=[crop], first_seen=stamp, last_seen=stamp, observations=1,
             scene_key=self.scene_key, raw_label=det.label, crops_total=1,
+            labels={check.label: weight}, extent=geometry.extent,
+            extent_views=0 if geometry.truncated else 1, position_weight=weight,
         )
 
-    def _insert_or_merge(self, new: MemoryEntry, touched: set[int]) -> Outcome:
+    def _insert_or_merge(self, new: MemoryEntry, touched: set[int], frame: Frame) -> Outcome:
+        if self.config.association.mode is AssociationMode.PAPER:
+            return self._paper_association(new, touched)
+        return self._instance_association(new, touched, frame)
+
+    def _pair(self, e: MemoryEntry, new: MemoryEntry, frame: Frame
+              ) -> tuple[float, float, float] | None:
+        """(distance, gate, association score) when ``new`` may be the object of entry
+        ``e`` (within ``band_factor`` gates, sizes, scene and occlusion agree), else None."""
+        acfg = self.config.association
+        truncated = new.extent_views == 0
+        gate = association_gate(e.extent, new.extent, truncated, acfg)
+        dist = float(np.linalg.norm(e.position - new.position))
+        if dist > acfg.band_factor * gate or not sizes_compatible(
+                e.extent, e.extent_views > 0, new.extent, truncated, acfg):
+            return None
+        sim = max((scene_similarity(e.views, v) for v in new.views), default=0.0)
+        if sim < acfg.scene_min:
+            return None
+        margin = 0.5 * e.extent + acfg.occlusion_margin
+        if occluded(e.position, frame.depth, frame.intrinsics, frame.t_map_optical, margin):
+            return None
+        return dist, gate, association_score(sim, dist, gate, self.config.match)
+
+    def _near(self, new: MemoryEntry, touched: set[int]) -> list[MemoryEntry]:
+        """Entries that may lie within the band of ``new``, by id (same-frame ones out)."""
+        acfg = self.config.association
+        reach = new.extent if new.extent_views else max(new.extent, self._max_extent)
+        radius = acfg.band_factor * (acfg.gate_min + acfg.gate_factor * reach)
+        x = new.position
+        return [self._entries[i] for i in sorted(self._grid.near(float(x[0]), float(x[1]),
+                                                                 radius))
+                if i != new.id and not (self.config.exclude_same_frame and i in touched)]
+
+    def _instance_association(self, new: MemoryEntry, touched: set[int], frame: Frame
+                              ) -> Outcome:
+        """Label-free association (module docstring): the best entry within its gate,
+        else feature matching among those within the band, else a new entry."""
+        best: tuple[float, int, MemoryEntry] | None = None
+        band: list[tuple[float, int, MemoryEntry]] = []
+        for e in self._near(new, touched):
+            pair = self._pair(e, new, frame)
+            if pair is None:
+                continue
+            dist, gate, score = pair
+            if dist <= gate:
+                if best is None or score > best[0]:
+                    best = (score, e.id, e)
+            else:
+                band.append((score, e.id, e))
+        if best is not None:
+            return self._merge(best[2], new, f"within gate, score {best[0]:.3f}",
+                               touched, frame)
+        if not band:
+            return self._insert(new, "no entry within the gate")
+        if not self.config.use_feature_matching:
+            return self._insert(new, "in the band, matching off")
+        band.sort(key=lambda s: (-s[0], s[1]))
+        best_count = 0
+        for _, _, e in band[: self.config.match.max_feature_candidates]:
+            count = self.matcher.count_matches(e.crops, new.crops)
+            if count >= self.config.match.tau_m:
+                return self._merge(e, new, f"in the band, {count} matches", touched, frame)
+            best_count = max(best_count, count)
+        return self._insert(new, f"in the band, {best_count} matches")
+
+    def _absorb_neighbours(self, stored: MemoryEntry, touched: set[int], frame: Frame
+                           ) -> list[int]:
+        """Entries that now lie within ``stored``'s gate (and agree in size, scene and
+        occlusion) are the same object seen apart before: merge them into it."""
+        absorbed = []
+        for e in self._near(stored, touched):
+            pair = self._pair(e, stored, frame)
+            if pair is not None and pair[0] <= pair[1]:
+                merge_entry(stored, e, self.config.entry, self.config.evidence)
+                stored.first_seen = min(stored.first_seen, e.first_seen)
+                stored.rejections += e.rejections
+                self._entries.pop(e.id)
+                self._index.remove_entry(e)
+                self._grid.remove(e.id)
+                if self.db:
+                    self.db.delete(e.id)
+                absorbed.append(e.id)
+        for label in stored.labels:
+            self._index.add(stored.id, label)
+        return absorbed
+
+    def _paper_association(self, new: MemoryEntry, touched: set[int]) -> Outcome:
+        """The paper's rule: S_m screening among entries with the same top label."""
         mcfg = self.config.match
-        ids = self._index.ids_by_label.get(new.label, set())
+        ids = [i for i in self._index.ids_by_label.get(new.label, set())
+               if self._entries[i].label == new.label]
         candidates = [self._entries[i] for i in sorted(ids)
                       if not (self.config.exclude_same_frame and i in touched)]
         if not candidates:
@@ -292,9 +460,20 @@ class MemoryStore:
         self._add(new)
         return Outcome(Action.INSERTED, new.id, reason)
 
-    def _merge(self, stored: MemoryEntry, new: MemoryEntry, reason: str) -> Outcome:
+    def _merge(self, stored: MemoryEntry, new: MemoryEntry, reason: str,
+               touched: set[int] | None = None, frame: Frame | None = None) -> Outcome:
         before = stored.crops_total
-        merge_entry(stored, new, self.config.entry)
+        old_labels = set(stored.labels)
+        merge_entry(stored, new, self.config.entry, self.config.evidence)
+        for label in stored.labels:
+            if label not in old_labels:
+                self._index.add(stored.id, label)
+        if frame is not None:
+            absorbed = self._absorb_neighbours(stored, touched or set(), frame)
+            if absorbed:
+                reason += f", absorbed {absorbed}"
+                before = stored.crops_total - len(stored.crops)
+        self._place(stored)
         if self.db:
             self.db.update(stored, stored.crops_total - before)
         return Outcome(Action.MERGED, stored.id, reason)

@@ -175,8 +175,9 @@ class OvalAgent:
 
     def _pursue(self, candidate: Candidate, radius: float) -> Generator[Action, Percept, bool]:
         """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
-        candidate that cannot be reached is marked tried; one that fails verification is
-        also removed from memory."""
+        candidate that cannot be reached is marked tried; at one that fails verification the
+        memory is also told "this entry is not a <goal>" (its goal evidence is discounted;
+        the object stays remembered for other goals)."""
         target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
         self._target = target
         self.phase = "going_to_candidate"
@@ -193,7 +194,7 @@ class OvalAgent:
         if check.passed:
             self._reason = EndReason.VERIFIED
             return True
-        self.view.remove_entry(candidate.id)
+        self.view.reject_entry(candidate.id, self._terms)
         self._failed_spots.append(candidate.xy)
         self._mark_tried(candidate)
         return False
@@ -232,15 +233,16 @@ class OvalAgent:
         r2 = self.config.failed_spot_radius ** 2
         return [
             c for c in self.view.candidates(self._terms)
-            if c.id not in self.lifelong.tried_candidates
+            if (c.id, self._terms[0]) not in self.lifelong.tried_candidates
             and all((c.xy[0] - f[0]) ** 2 + (c.xy[1] - f[1]) ** 2 > r2
                     for f in self._failed_spots)
         ]
 
     def _select_candidate(self) -> tuple[Candidate, float] | None:
-        """The untried candidate with the highest confidence, then the shortest path to its
-        goal region, and the region radius to plan for; unreachable candidates wait
-        (exploration may open a way to them).
+        """The untried candidate whose evidence most names the goal (in the memory query's
+        share steps), then with the highest confidence, then the shortest path to its goal
+        region, and the region radius to plan for; unreachable candidates wait (exploration
+        may open a way to them).
 
         The follower also arrives at the end of its path within ``goal_tolerance``, so the
         plan aims at ``goal_radius − goal_tolerance`` to end within ``goal_radius``; when
@@ -255,7 +257,7 @@ class OvalAgent:
             return None
         outer = self.config.goal_radius
         inner = max(outer - self.config.follower.goal_tolerance, omap.resolution)
-        best: tuple[float, float, int] | None = None
+        best: tuple[float, float, float, int] | None = None
         chosen = None
         for c in candidates:
             for radius in (inner, outer):
@@ -263,7 +265,7 @@ class OvalAgent:
                 d = float(f.dist[region].min()) if region.any() else math.inf
                 if math.isfinite(d):
                     break
-            key = (-c.confidence, d, c.id)
+            key = (-c.share, -c.confidence, d, c.id)
             if math.isfinite(d) and (best is None or key < best):
                 best, chosen = key, (c, radius)
         return chosen
@@ -393,7 +395,7 @@ class OvalAgent:
             self._trajectory.append(percept.xy)
 
     def _mark_tried(self, candidate: Candidate) -> None:
-        self.lifelong.tried_candidates.add(candidate.id)
+        self.lifelong.tried_candidates.add((candidate.id, self._terms[0]))
         self._candidates_tried += 1
 
     def _outcome(self, stopped: bool) -> EpisodeOutcome:

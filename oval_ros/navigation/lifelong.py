@@ -30,7 +30,8 @@ class LifelongState:
                  resetters: Sequence[Callable[[], object]] = ()) -> None:
         self.config = config or LifelongConfig()
         self.tried_frontiers = TriedFrontiers(self.config.tried_frontiers)
-        self.tried_candidates: set[int] = set()
+        # (entry id, goal): one entry is one object, tried for one goal, not for others.
+        self.tried_candidates: set[tuple[int, str]] = set()
         self.group: str | None = None
         self.goals_in_group = 0
         self._resetters = list(resetters)

@@ -36,12 +36,15 @@ class Percept:
 
 @dataclass(frozen=True)
 class Candidate:
-    """A memory entry matching the goal: entry id, label S, position X (map, m), C."""
+    """A memory entry matching the goal: entry id, label S, position X (map, m), C, and
+    the share of its label evidence that names the goal, rounded down to the memory
+    query's share step (candidates rank by it before C)."""
 
     id: int
     label: str
     position: tuple[float, float, float]
     confidence: float
+    share: float = 1.0
 
     @property
     def xy(self) -> tuple[float, float]:

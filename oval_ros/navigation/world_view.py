@@ -15,9 +15,16 @@ from typing import Protocol
 
 from oval_ros.mapping.frontiers import Frontier, FrontierConfig, extract_frontiers
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.entry import EvidenceConfig, MemoryEntry, reject_terms
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
-from oval_ros.memory.query import LabelIndex, query
+from oval_ros.memory.query import (
+    LabelIndex,
+    QueryConfig,
+    QueryResult,
+    query,
+    query_terms,
+    share_step_of,
+)
 from oval_ros.memory.store import MemoryStore
 from oval_ros.navigation.percept import Candidate
 
@@ -40,11 +47,12 @@ class WorldView(Protocol):
         ...
 
     def remembered_objects(self) -> list[RememberedObject]:
-        """Every entry's ((x, y), label), for the semantic frontier term o_s."""
+        """Every labelled entry's ((x, y), top label), for the semantic frontier term o_s."""
         ...
 
-    def remove_entry(self, entry_id: int) -> bool:
-        """Forget an entry that failed verification; False when it is unknown."""
+    def reject_entry(self, entry_id: int, terms: Sequence[str]) -> bool:
+        """Verification failed at an entry: it is not a ``terms[0]`` (synonyms ``terms[1:]``);
+        False when it is unknown."""
         ...
 
 
@@ -54,11 +62,20 @@ def frontiers_of(omap: ObstacleMap, robot_xy: tuple[float, float],
     return extract_frontiers(omap, robot_xy, config)
 
 
-def candidate_of(entry: MemoryEntry) -> Candidate:
-    """A memory entry as the agent sees it."""
-    p = entry.position
-    return Candidate(entry.id, entry.label, (float(p[0]), float(p[1]), float(p[2])),
-                     float(entry.confidence))
+def candidates_of(result: QueryResult, config: QueryConfig) -> list[Candidate]:
+    """A query's entries as the agent sees them, by id (the agent ranks them itself)."""
+    out = []
+    for e in sorted(result.entries, key=lambda e: e.id):
+        p = e.position
+        out.append(Candidate(e.id, e.label, (float(p[0]), float(p[1]), float(p[2])),
+                             float(e.confidence),
+                             share_step_of(result.shares.get(e.id, 1.0), config.share_step)))
+    return out
+
+
+def remembered_of(entries: Sequence[MemoryEntry]) -> list[RememberedObject]:
+    """((x, y), top label) of every entry that still has a label, in the given order."""
+    return [((float(e.position[0]), float(e.position[1])), e.label) for e in entries if e.label]
 
 
 class InProcessWorldView:
@@ -91,17 +108,15 @@ class InProcessWorldView:
         """The memory's word-boundary query for the goal (first term) and its synonyms."""
         if not terms:
             return []
-        result = self.memory.query(terms[0], terms[1:])
-        return [candidate_of(e) for e in sorted(result.entries, key=lambda e: e.id)]
+        return candidates_of(self.memory.query(terms[0], terms[1:]), self.memory.config.query)
 
     def remembered_objects(self) -> list[RememberedObject]:
-        """((x, y), label) of every entry, by id."""
-        return [((float(e.position[0]), float(e.position[1])), e.label)
-                for e in self.memory.entries()]
+        """((x, y), top label) of every labelled entry, by id."""
+        return remembered_of(self.memory.entries())
 
-    def remove_entry(self, entry_id: int) -> bool:
-        """Remove from the memory store."""
-        return self.memory.remove(entry_id)
+    def reject_entry(self, entry_id: int, terms: Sequence[str]) -> bool:
+        """Discount the entry's goal evidence in the memory store."""
+        return bool(terms) and self.memory.reject(entry_id, terms[0], terms[1:]) is not None
 
 
 class MirrorWorldView:
@@ -109,21 +124,27 @@ class MirrorWorldView:
 
     The map arrives as an occupancy export (rebuilt with ``ObstacleMap.from_occupancy``;
     its version is bumped per update so the follower notices changes), frontiers as the
-    mapping node extracted them at that frame, and memory entries without crops. Removed
-    entries stay filtered out even if a memory update that predates the removal arrives
-    later; ``on_remove`` forwards the removal to the memory node.
+    mapping node extracted them at that frame, and memory entries without crops. A
+    rejection is applied to the mirror at once and forwarded by ``on_reject`` to the memory
+    node; until a publication counts it (``MemoryEntry.rejections``) the mirror applies it
+    again on top of each newer publication.
     """
 
     def __init__(self, map_config: ObstacleMapConfig,
-                 on_remove: Callable[[int], None] | None = None) -> None:
+                 on_reject: Callable[[int, Sequence[str]], None] | None = None,
+                 query_config: QueryConfig | None = None,
+                 evidence: EvidenceConfig | None = None) -> None:
         self.map_config = map_config
-        self.on_remove = on_remove
+        self.on_reject = on_reject
+        self.query_config = query_config or QueryConfig()
+        self.evidence = evidence or EvidenceConfig()
         self._map = ObstacleMap(map_config)
         self._versions = 0
         self._frontiers: list[Frontier] = []
         self._entries: dict[int, MemoryEntry] = {}
         self._index = LabelIndex()
-        self._removed: set[int] = set()
+        # entry id -> (its rejection count once applied, goal terms), oldest first.
+        self._rejections: dict[int, list[tuple[int, tuple[str, ...]]]] = {}
         self._preprocessor = LabelPreprocessor(LabelConfig())
 
     def set_map(self, occ: OccupancyExport) -> None:
@@ -137,15 +158,22 @@ class MirrorWorldView:
         self._frontiers = list(frontiers)
 
     def set_entries(self, entries: Sequence[MemoryEntry]) -> None:
-        """Replace the memory mirror by a newer publication."""
-        self._entries = {e.id: e for e in entries if e.id not in self._removed}
+        """Replace the memory mirror by a newer publication (pending rejections re-applied)."""
+        self._entries = {e.id: e for e in entries}
         self._index = LabelIndex()
         for e in self._entries.values():
-            self._index.add(e.id, e.label)
+            self._index.add_entry(e)
+        for entry_id, requested in self._rejections.items():
+            entry = self._entries.get(entry_id)
+            if entry is None:
+                continue
+            for count, terms in requested:
+                if entry.rejections < count:
+                    self._apply_rejection(entry, terms)
 
-    def clear_removed(self) -> None:
-        """Forget removals (the memory was cleared or another scene loaded)."""
-        self._removed.clear()
+    def clear_rejections(self) -> None:
+        """Forget requested rejections (the memory was cleared or another scene loaded)."""
+        self._rejections.clear()
 
     def obstacle_map(self) -> ObstacleMap:
         """The latest mirrored map."""
@@ -156,24 +184,33 @@ class MirrorWorldView:
         return list(self._frontiers)
 
     def candidates(self, terms: Sequence[str]) -> list[Candidate]:
-        """The memory core's word-boundary query over the mirror."""
+        """The memory core's query over the mirror."""
         if not terms:
             return []
-        result = query(terms[0], terms[1:], self._index, self._entries, self._preprocessor)
-        return [candidate_of(e) for e in sorted(result.entries, key=lambda e: e.id)]
+        result = query(terms[0], terms[1:], self._index, self._entries, self._preprocessor,
+                       config=self.query_config)
+        return candidates_of(result, self.query_config)
 
     def remembered_objects(self) -> list[RememberedObject]:
-        """((x, y), label) of every mirrored entry, by id."""
-        return [((float(e.position[0]), float(e.position[1])), e.label)
-                for _, e in sorted(self._entries.items())]
+        """((x, y), top label) of every labelled mirrored entry, by id."""
+        return remembered_of([e for _, e in sorted(self._entries.items())])
 
-    def remove_entry(self, entry_id: int) -> bool:
-        """Drop from the mirror at once and ask the memory node to remove it."""
-        entry = self._entries.pop(entry_id, None)
-        if entry is None:
+    def reject_entry(self, entry_id: int, terms: Sequence[str]) -> bool:
+        """Discount the goal evidence in the mirror at once and ask the memory node to."""
+        entry = self._entries.get(entry_id)
+        if entry is None or not terms:
             return False
-        self._removed.add(entry_id)
-        self._index.remove(entry_id, entry.label)
-        if self.on_remove is not None:
-            self.on_remove(entry_id)
+        self._rejections.setdefault(entry_id, []).append((entry.rejections + 1, tuple(terms)))
+        self._apply_rejection(entry, terms)
+        if self.on_reject is not None:
+            self.on_reject(entry_id, terms)
         return True
+
+    def _apply_rejection(self, entry: MemoryEntry, terms: Sequence[str]) -> None:
+        """What :meth:`MemoryStore.reject` does to the entry, on the mirror."""
+        normalised, _ = query_terms(terms[0], terms[1:], self._preprocessor)
+        names: set[str] = set()
+        for t in normalised:
+            names |= self._index.matching_labels(t)
+        for label in reject_terms(entry, sorted(names & set(entry.labels)), self.evidence):
+            self._index.remove(entry.id, label)

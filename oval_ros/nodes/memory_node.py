@@ -16,7 +16,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detections, MemoryEntryArray
 from oval_interfaces.srv import MemoryStore as MemoryStoreSrv
-from oval_interfaces.srv import QueryMemory, RemoveMemoryEntry
+from oval_interfaces.srv import QueryMemory, RejectMemoryEntry, RemoveMemoryEntry
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import ColorRGBA, Header
@@ -24,10 +24,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros import qos
 from oval_ros.memory.descriptors import DescriptorConfig
-from oval_ros.memory.entry import EntryConfig
+from oval_ros.memory.entry import EntryConfig, EvidenceConfig
 from oval_ros.memory.features import FeatureConfig
-from oval_ros.memory.matching import MatchConfig
+from oval_ros.memory.matching import AssociationConfig, AssociationMode, MatchConfig
 from oval_ros.memory.preprocess import LabelConfig
+from oval_ros.memory.query import QueryConfig
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
 from oval_ros.nodes.common import DropCounter, declare, run_node
@@ -77,6 +78,31 @@ class MemoryNode(Node):
                 tau_u=declare(self, "tau_u", 0.8, "above: the same instance", 0.0, 1.0),
                 tau_m=declare(self, "tau_m", 20, "feature matches for the same instance", 0,
                               10000)),
+            association=AssociationConfig(
+                mode=AssociationMode(declare(
+                    self, "association", "instance", "instance: by position, size and scene "
+                    "whatever the label (ours); paper: S_m among same-label entries")),
+                gate_min=declare(self, "gate_min", 0.15, "association gate at zero size (m)",
+                                 0.0, 5.0),
+                gate_factor=declare(self, "gate_factor", 0.5, "gate growth per metre of "
+                                    "object size", 0.0, 5.0),
+                max_size_ratio=declare(self, "max_size_ratio", 3.0, "larger sizes ratio: "
+                                       "different objects", 1.0, 100.0),
+                scene_min=declare(self, "scene_min", 0.3, "scene similarity Sim(H) below "
+                                  "this: different objects", 0.0, 1.0),
+                band_factor=declare(self, "band_factor", 2.0, "feature matching within this "
+                                    "many gates", 1.0, 10.0)),
+            evidence=EvidenceConfig(
+                min_weight=declare(self, "evidence_min_weight", 0.05, "evidence weight = "
+                                   "score * max(C, this)", 0.0, 1.0),
+                rejection_factor=declare(self, "rejection_factor", 0.0, "a failed "
+                                         "verification multiplies the goal's evidence by "
+                                         "this", 0.0, 1.0)),
+            query=QueryConfig(
+                min_share=declare(self, "min_share", 0.3, "candidate when this share of "
+                                  "the evidence names the goal", 0.0, 1.0),
+                share_step=declare(self, "share_step", 0.2, "shares rank in steps of this",
+                                   0.01, 1.0)),
             entry=EntryConfig(
                 buffer_size=declare(self, "buffer_size", 5, "image crops kept per entry (N)",
                                     1, 100),
@@ -117,6 +143,7 @@ class MemoryNode(Node):
             self.create_subscription(cls, topic, self._collector(stream), sensor_qos)
         self.create_service(QueryMemory, "memory/query", self._on_query)
         self.create_service(RemoveMemoryEntry, "memory/remove", self._on_remove)
+        self.create_service(RejectMemoryEntry, "memory/reject", self._on_reject)
         self.create_service(MemoryStoreSrv, "memory/save", self._on_save)
         self.create_service(MemoryStoreSrv, "memory/load", self._on_load)
         self.create_service(MemoryStoreSrv, "memory/clear", self._on_clear)
@@ -227,6 +254,24 @@ class MemoryNode(Node):
     ) -> RemoveMemoryEntry.Response:
         response.success = self.store.remove(int(request.id))
         response.message = "removed" if response.success else f"no entry {request.id}"
+        if response.success:
+            self._publish()
+        return response
+
+    def _on_reject(
+        self, request: RejectMemoryEntry.Request, response: RejectMemoryEntry.Response
+    ) -> RejectMemoryEntry.Response:
+        check = self.store.preprocessor.check(request.goal)
+        if check.label is None:
+            response.success = False
+            response.message = f"refused goal: {check.reason} {check.detail}".strip()
+            return response
+        discounted = self.store.reject(int(request.id), request.goal, list(request.synonyms))
+        response.success = discounted is not None
+        response.discounted = discounted or []
+        response.message = (f"entry {request.id} is not a {request.goal!r}: "
+                            f"discounted {discounted}" if discounted is not None
+                            else f"no entry {request.id}")
         if response.success:
             self._publish()
         return response

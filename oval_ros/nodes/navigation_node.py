@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import threading
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,7 +21,7 @@ import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.msg import Detections, FrontierArray, MemoryEntryArray, NavigationStatus
-from oval_interfaces.srv import QueryMemory, RemoveMemoryEntry, RequestGoal, SimStep
+from oval_interfaces.srv import QueryMemory, RejectMemoryEntry, RequestGoal, SimStep
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
@@ -34,7 +35,9 @@ from oval_ros.actions import Action
 from oval_ros.geometry import CameraIntrinsics
 from oval_ros.mapping.obstacle_map import ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
+from oval_ros.memory.entry import EvidenceConfig
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
+from oval_ros.memory.query import QueryConfig
 from oval_ros.navigation.agent import (
     AgentConfig,
     AgentRun,
@@ -92,7 +95,8 @@ class NavigationNode(Node):
         self._declare_config()
         self._lock = threading.Lock()
         self.drops = DropCounter(self)
-        self.view = MirrorWorldView(self._map_config, self._request_removal)
+        self.view = MirrorWorldView(self._map_config, self._request_rejection,
+                                    self._query_config, self._evidence)
         self.lifelong = LifelongState()
         self.table = CooccurrenceTable.load()
         self._labels = LabelPreprocessor(LabelConfig(max_length=self._max_goal_length))
@@ -125,7 +129,7 @@ class NavigationNode(Node):
                                      callback_group=loop)
         self._step = self.create_client(SimStep, "sim/step", callback_group=loop)
         self._query = self.create_client(QueryMemory, "memory/query", callback_group=loop)
-        self._remove = self.create_client(RemoveMemoryEntry, "memory/remove",
+        self._reject = self.create_client(RejectMemoryEntry, "memory/reject",
                                           callback_group=loop)
         self._pub_status = self.create_publisher(NavigationStatus, "navigation/status",
                                                  qos.LATCHED)
@@ -157,6 +161,15 @@ class NavigationNode(Node):
                              "float32 map resolutions are snapped to it", 0.01, 1.0)
         radius = declare(d, "robot_radius", 0.18, "inflation radius (m)", 0.0, 2.0)
         self._map_config = ObstacleMapConfig(resolution=resolution, robot_radius=radius)
+        # The mirror answers the agent's memory queries: the same rule as the memory node.
+        self._query_config = QueryConfig(
+            min_share=declare(d, "min_share", 0.3, "candidate when this share of an entry's "
+                              "evidence names the goal (as the memory node's)", 0.0, 1.0),
+            share_step=declare(d, "share_step", 0.2, "candidates rank by share in these "
+                               "steps, then C (as the memory node's)", 0.01, 1.0))
+        self._evidence = EvidenceConfig(rejection_factor=declare(
+            d, "rejection_factor", 0.0, "a failed verification multiplies the goal's "
+            "evidence by this (as the memory node's)", 0.0, 1.0))
         scoring = ScoringConfig(
             a_d=declare(d, "a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
             a_s=declare(d, "a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
@@ -291,8 +304,9 @@ class NavigationNode(Node):
                 response.success, response.message = True, f"cancelling {self._goal.goal_id}"
         return response
 
-    def _request_removal(self, entry_id: int) -> None:
-        self._remove.call_async(RemoveMemoryEntry.Request(id=entry_id))
+    def _request_rejection(self, entry_id: int, terms: Sequence[str]) -> None:
+        self._reject.call_async(RejectMemoryEntry.Request(
+            id=entry_id, goal=terms[0], synonyms=list(terms[1:])))
 
     # -- the loop ---------------------------------------------------------------------
     def _tick(self) -> None:
