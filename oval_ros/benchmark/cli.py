@@ -4,9 +4,12 @@ Presets (every option given explicitly overrides the preset's value):
 
 - ``quick``: 2 worlds, groups of 3, oval / vlfm-like / goat-like, lifelong only,
   160x120, 300 steps: a few minutes on 2 cores.
-- ``full``: 8 worlds, groups of 4, every method in the lifelong setting and the Table I /
-  Table IV methods in the standard setting, 160x120, 500 steps: about 40 minutes on 2
-  cores (the committed report in results/ is this preset).
+- ``full``: 8 worlds, groups of 10 (a whole floor per group, where the memory should
+  pay), every method in the lifelong setting and the Table I / Table IV methods in the
+  standard setting, 160x120, 500 steps.
+- ``memory``: the ``full`` dataset, lifelong only, for the memory's payoff: oval,
+  paper-memory (the paper's same-label association), vlfm-like and no-memory, compared
+  paired on the same episodes.
 
 160x120 instead of the simulator's 320x240 default: rendering is ~60 % of a step and
 2.6x cheaper at that size, and the labeller's size-dependent misses scale with the image.
@@ -50,7 +53,9 @@ class Preset:
 
 PRESETS: dict[str, Preset] = {
     "quick": Preset(2, 3, 300, 160, 120, {LIFELONG: ("oval", "vlfm-like", "goat-like")}),
-    "full": Preset(8, 4, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
+    "full": Preset(8, 10, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
+    "memory": Preset(8, 10, 500, 160, 120, {
+        LIFELONG: ("oval", "paper-memory", "vlfm-like", "no-memory")}),
 }
 
 

@@ -11,6 +11,7 @@ emptied per goal) are applied here.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -20,7 +21,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from oval_ros.benchmark.memory_quality import seen_pixels
+from oval_ros.benchmark.memory_quality import (
+    EntryView,
+    MemoryQuality,
+    memory_quality,
+    seen_pixels,
+    wrong_candidates,
+)
 from oval_ros.benchmark.methods import MethodConfig, method_config
 from oval_ros.benchmark.metrics import failure_cause
 from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
@@ -31,7 +38,7 @@ from oval_ros.memory.synonyms import LexiconLayer, SynonymProvider, SynonymResul
 from oval_ros.navigation.agent import AgentConfig
 from oval_ros.navigation.inprocess import EpisodeResult, InProcessSystem, SystemConfig
 from oval_ros.navigation.lifelong import LifelongState
-from oval_ros.navigation.percept import EndReason, TargetKind
+from oval_ros.navigation.percept import Candidate, EndReason, TargetKind
 from sim_bridge.episodes import Episode, Group, WorldRef, load_world
 from sim_bridge.ground_truth import floor_ground_truth, is_success
 from sim_bridge.labeller import (
@@ -42,7 +49,7 @@ from sim_bridge.labeller import (
     load_vocabulary,
 )
 from sim_bridge.simulator import Observation, SimConfig
-from sim_bridge.world import World
+from sim_bridge.world import ObjectInstance, World
 
 LIFELONG = "lifelong"
 STANDARD = "standard"
@@ -116,6 +123,10 @@ class BenchSystem(InProcessSystem):
         self._instrument(self.labeller, "label", "labeller")
         self._instrument(self.omap, "integrate", "mapping")
         self._instrument(self.memory, "insert_detections", "memory")
+        # Evaluator: the candidates the agent's goal queries return (first return judged).
+        self.returned: dict[int, bool] = {}
+        self._goal = ""
+        self._wrap_candidates()
 
     def __enter__(self) -> BenchSystem:
         return self
@@ -135,6 +146,34 @@ class BenchSystem(InProcessSystem):
             return out
 
         setattr(target, method, timed)
+
+    def _wrap_candidates(self) -> None:
+        original = self.view.candidates
+
+        def judged(terms: Sequence[str]) -> list[Candidate]:
+            out = original(terms)
+            new = [EntryView(c.id, c.label, c.position) for c in out if c.id not in self.returned]
+            if new:
+                objects = self.floor_objects()
+                for e in new:
+                    self.returned[e.id] = wrong_candidates([e], self._goal, objects) == 1
+            return out
+
+        self.view.candidates = judged  # type: ignore[method-assign]
+
+    def floor_objects(self) -> list[ObjectInstance]:
+        """Ground truth: the instances on the robot's floor."""
+        floor = self.sim.pose.floor
+        return [o for o in self.world.objects if o.floor == floor]
+
+    def memory_quality(self) -> MemoryQuality:
+        """Evaluator: the memory's quality now (see oval_ros.benchmark.memory_quality)."""
+        entries = [EntryView(e.id, e.label, (float(e.position[0]), float(e.position[1]),
+                                             float(e.position[2])))
+                   for e in self.memory.entries()]
+        cfg = self.config.sim
+        return memory_quality(entries, self.floor_objects(),
+                              dict(enumerate(self.max_pixels.tolist())), cfg.width * cfg.height)
 
     def _forget_seen(self) -> None:
         self.max_pixels = np.zeros(0, np.int64)
@@ -165,6 +204,8 @@ class BenchSystem(InProcessSystem):
         self.goal_seen_frame = -1
         self._frame = 0
         self.timing = dict.fromkeys(TIMED_MODULES, 0.0)
+        self.returned = {}
+        self._goal = goal
         # The evaluator's geodesic field is computed outside the timed loop.
         fl = floor if start is not None else self.sim.pose.floor
         floor_ground_truth(self.world, fl).distance_to_goal(goal)
@@ -238,6 +279,11 @@ def _record(task: GroupTask, ep: Episode, goal_index: int, start: tuple[float, f
     target = out.final_target
     label = target.label if target is not None and target.kind is TargetKind.CANDIDATE else ""
     check = result.verifications[-1] if out.reason is EndReason.VERIFIED else None
+    q = system.memory_quality()
+
+    def defined(x: float) -> float | None:
+        return None if math.isnan(x) else x
+
     return EpisodeRecord(
         method=task.method, setting=task.setting, episode_id=ep.episode_id, scene=ep.scene,
         group_index=task.group_index, goal_index=goal_index, goal=ep.goal_category,
@@ -251,6 +297,12 @@ def _record(task: GroupTask, ep: Episode, goal_index: int, start: tuple[float, f
         frontiers_tried=out.frontiers_tried, target_label=label,
         stop_phi=None if check is None else check.phi,
         stop_confidence=None if check is None else check.confidence,
+        mem_entries=q.entries, mem_seen_objects=q.seen_objects,
+        mem_entries_per_seen_object=defined(q.entries_per_seen_object),
+        mem_entries_per_matched_object=defined(q.entries_per_matched_object),
+        mem_label_purity=defined(q.label_purity), mem_recall=defined(q.recall),
+        mem_phantoms=q.phantoms, candidates_returned=len(system.returned),
+        wrong_candidates=sum(system.returned.values()),
         timing=dict(system.timing),
     )
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
+from oval_ros.memory.matching import AssociationMode
 from oval_ros.navigation.agent import FrontierPolicy
 from oval_ros.navigation.inprocess import SystemConfig
 
@@ -73,6 +74,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     }),
     Method("no-sighting-gate", "STOP on S alone (the paper's rule), no phi >= 0.2", {
         "system.agent.verification.min_phi": 0.0,
+    }),
+    Method("paper-memory", "the paper's association (S_m among same-label entries)", {
+        "system.memory.association.mode": AssociationMode.PAPER,
     }),
     Method("no-memory", "memory emptied before each goal (map kept)", {
         "bench.reset_memory_each_goal": True,

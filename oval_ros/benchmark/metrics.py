@@ -6,6 +6,7 @@ aggregates per-episode values.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -67,6 +68,54 @@ def bootstrap_ci(values: Sequence[float], config: BootstrapConfig | None = None)
     return Estimate(float(x.mean()), float(low), float(high))
 
 
+@dataclass(frozen=True)
+class PairedDifference:
+    """Method a − method b on the same episodes: SR and SPL differences with paired
+    bootstrap intervals (fractions), the discordant pairs (a only, b only) and the exact
+    McNemar p of SR."""
+
+    pairs: int
+    sr: Estimate
+    spl: Estimate
+    a_only: int
+    b_only: int
+    mcnemar_p: float
+
+
+def mcnemar_exact(a_only: int, b_only: int) -> float:
+    """Two-sided exact McNemar p: the binomial test of the discordant pairs at 1/2."""
+    n = a_only + b_only
+    if n == 0:
+        return 1.0
+    k = min(a_only, b_only)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)
+
+
+def paired_difference(a: Sequence[EpisodeRecord], b: Sequence[EpisodeRecord],
+                      config: BootstrapConfig | None = None) -> PairedDifference:
+    """a − b over the episodes both ran (matched by episode id): each bootstrap resample
+    draws whole pairs, so the interval reflects the per-episode differences."""
+    cfg = config or BootstrapConfig()
+    rb = {r.episode_id: r for r in b}
+    pairs = [(r, rb[r.episode_id]) for r in a if r.episode_id in rb]
+    sr = [float(x.success) - float(y.success) for x, y in pairs]
+    spl = [x.spl - y.spl for x, y in pairs]
+    a_only = sum(1 for x, y in pairs if x.success and not y.success)
+    b_only = sum(1 for x, y in pairs if y.success and not x.success)
+    return PairedDifference(len(pairs), bootstrap_ci(sr, cfg), bootstrap_ci(spl, cfg),
+                            a_only, b_only, mcnemar_exact(a_only, b_only))
+
+
+def ordering_verdict(difference: Estimate) -> str:
+    """'holds' when the paired interval lies above 0, 'reversed' below, else 'not resolved'."""
+    if difference.low > 0.0:
+        return "holds"
+    if difference.high < 0.0:
+        return "reversed"
+    return "not resolved"
+
+
 def summarise(records: Sequence[EpisodeRecord], config: BootstrapConfig | None = None
               ) -> Summary:
     """SR (mean of S) and SPL (mean of per-episode SPL) with their intervals."""
@@ -124,3 +173,22 @@ def time_per_step(records: Iterable[EpisodeRecord]) -> dict[str, float]:
         for name in TIMED_MODULES:
             total[name] += r.timing.get(name, 0.0)
     return {name: (total[name] / steps if steps else float("nan")) for name in TIMED_MODULES}
+
+
+MEMORY_FIGURES: tuple[str, ...] = ("mem_entries", "mem_entries_per_seen_object",
+                                   "mem_entries_per_matched_object", "mem_label_purity",
+                                   "mem_recall")
+
+
+def memory_summary(records: Sequence[EpisodeRecord]) -> dict[str, float]:
+    """Means over the episodes' end-of-episode snapshots of each ``MEMORY_FIGURES`` value
+    (undefined ones skipped), and ``wrong_candidate_share``: wrong over all returned
+    candidates (NaN where nothing to average)."""
+    out: dict[str, float] = {}
+    for name in MEMORY_FIGURES:
+        values = [float(v) for v in (getattr(r, name) for r in records) if v is not None]
+        out[name] = float(np.mean(values)) if values else float("nan")
+    returned = sum(r.candidates_returned for r in records)
+    wrong = sum(r.wrong_candidates for r in records)
+    out["wrong_candidate_share"] = wrong / returned if returned else float("nan")
+    return out

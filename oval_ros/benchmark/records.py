@@ -26,9 +26,13 @@ class EpisodeRecord:
     then ``spl`` is 0); ``path_length`` is p; ``goal_index`` counts from 0 inside the
     group; ``failure`` is one of FAILURE_CAUSES or "" for a success; ``target_label`` is
     the memory label of the candidate the agent last went for ("" for a frontier or none),
-    ``stop_phi`` / ``stop_confidence`` the φ and C_i of a verified STOP; ``timing`` holds the
-    seconds spent per module of TIMED_MODULES over the episode (not deterministic, so left
-    out of :meth:`outcome`).
+    ``stop_phi`` / ``stop_confidence`` the φ and C_i of a verified STOP. Memory quality
+    (evaluator, :mod:`oval_ros.benchmark.memory_quality`) at the episode's end: ``mem_*``
+    (``None`` where undefined: nothing seen or matched); ``candidates_returned`` the distinct
+    entries the agent's goal queries returned during the episode, ``wrong_candidates`` those
+    of them that were not an instance of the goal's category when first returned.
+    ``timing`` holds the seconds spent per module of TIMED_MODULES over the episode (not
+    deterministic, so left out of :meth:`outcome`).
     """
 
     method: str
@@ -62,6 +66,15 @@ class EpisodeRecord:
     target_label: str = ""
     stop_phi: float | None = None
     stop_confidence: float | None = None
+    mem_entries: int = 0
+    mem_seen_objects: int = 0
+    mem_entries_per_seen_object: float | None = None
+    mem_entries_per_matched_object: float | None = None
+    mem_label_purity: float | None = None
+    mem_recall: float | None = None
+    mem_phantoms: int = 0
+    candidates_returned: int = 0
+    wrong_candidates: int = 0
     timing: dict[str, float] = field(default_factory=dict)
 
     def outcome(self) -> dict[str, Any]:

@@ -22,11 +22,20 @@ from oval_ros.benchmark.metrics import (
     Estimate,
     by_goal_index,
     failure_counts,
+    memory_summary,
+    ordering_verdict,
+    paired_difference,
     summarise,
     time_per_step,
 )
 from oval_ros.benchmark.pictures import FAILURES_DIR, picture_name
-from oval_ros.benchmark.records import FAILURE_CAUSES, TIMED_MODULES, EpisodeRecord, csv_columns
+from oval_ros.benchmark.records import (
+    FAILURE_CAUSES,
+    TIMED_MODULES,
+    WRONG_STOP,
+    EpisodeRecord,
+    csv_columns,
+)
 
 YES, NO = "✓", "×"
 # Table II (lifelong) and Table IV (standard in the paper): (method, switches) rows.
@@ -105,27 +114,68 @@ def _switch_table(records: Sequence[EpisodeRecord], rows: Sequence[tuple[str, tu
     return lines
 
 
+def _signed(e: Estimate) -> str:
+    return f"{100 * e.mean:+.1f} [{100 * e.low:+.1f}, {100 * e.high:+.1f}]"
+
+
 def _expectations(records: Sequence[EpisodeRecord], boot: BootstrapConfig) -> list[str]:
-    """The paper's orderings, checked on these numbers (difference of means, and whether
-    the two intervals overlap)."""
-    checks: list[tuple[str, str, str, str]] = [
-        ("oval", "vlfm-like", LIFELONG, "sr"), ("oval", "goat-like", LIFELONG, "sr")]
+    """The paper's orderings, judged by the paired SR difference: *holds* only where its
+    paired interval lies above 0, *reversed* where below, else *not resolved*."""
+    checks: list[tuple[str, str, str]] = [
+        ("oval", "vlfm-like", LIFELONG), ("oval", "goat-like", LIFELONG)]
     for m, _ in TABLE_II[:-1]:
-        checks.append(("oval", m, LIFELONG, "sr"))
+        checks.append(("oval", m, LIFELONG))
     for m, _ in TABLE_IV[:-1]:
-        checks.append(("oval", m, STANDARD, "sr"))
-    lines = ["| expectation | setting | difference (points) | holds | intervals overlap |",
-             "|---|---|---|---|---|"]
-    for a, b, setting, metric in checks:
+        checks.append(("oval", m, STANDARD))
+    lines = ["| expectation | setting | pairs | Δ SR (points) [paired 95 %] | McNemar p | "
+             "Δ SPL (points) [paired 95 %] | verdict |", "|---|---|---|---|---|---|---|"]
+    for a, b, setting in checks:
         ra, rb = _select(records, a, setting), _select(records, b, setting)
         if not ra or not rb:
             continue
-        ea = getattr(summarise(ra, boot), metric)
-        eb = getattr(summarise(rb, boot), metric)
-        overlap = ea.low <= eb.high and eb.low <= ea.high
-        lines.append(f"| {a} {metric.upper()} > {b} {metric.upper()} | {setting} | "
-                     f"{100 * (ea.mean - eb.mean):+.1f} | {YES if ea.mean > eb.mean else NO} | "
-                     f"{'yes' if overlap else 'no'} |")
+        d = paired_difference(ra, rb, boot)
+        lines.append(f"| {a} SR > {b} SR | {setting} | {d.pairs} | {_signed(d.sr)} | "
+                     f"{d.mcnemar_p:.3g} | {_signed(d.spl)} | {ordering_verdict(d.sr)} |")
+    return lines
+
+
+def _paired_table(records: Sequence[EpisodeRecord], methods: Sequence[str],
+                  settings: Sequence[str], boot: BootstrapConfig) -> list[str]:
+    """Every method against oval on the same episodes."""
+    lines = ["| method | setting | pairs | Δ SR vs oval (points) | oval only / method only | "
+             "McNemar p | Δ SPL vs oval (points) |", "|---|---|---|---|---|---|---|"]
+    for setting in settings:
+        base = _select(records, "oval", setting)
+        for m in methods:
+            sel = _select(records, m, setting)
+            if m == "oval" or not sel or not base:
+                continue
+            d = paired_difference(sel, base, boot)
+            lines.append(f"| {m} | {setting} | {d.pairs} | {_signed(d.sr)} | "
+                         f"{d.b_only} / {d.a_only} | {d.mcnemar_p:.3g} | {_signed(d.spl)} |")
+    return lines
+
+
+def _fmt(value: float, scale: float = 1.0, digits: int = 2) -> str:
+    return "–" if math.isnan(value) else f"{scale * value:.{digits}f}"
+
+
+def _memory_table(records: Sequence[EpisodeRecord], methods: Sequence[str]) -> list[str]:
+    """Memory quality per method in the lifelong setting (evaluator's ground truth)."""
+    lines = ["| method | entries | entries per seen object | entries per matched object | "
+             "label purity (%) | recall (%) | wrong candidates (%) | wrong STOPs |",
+             "|---|---|---|---|---|---|---|---|"]
+    for m in methods:
+        sel = _select(records, m, LIFELONG)
+        if not sel:
+            continue
+        q = memory_summary(sel)
+        lines.append(f"| {m} | {_fmt(q['mem_entries'], digits=1)} | "
+                     f"{_fmt(q['mem_entries_per_seen_object'])} | "
+                     f"{_fmt(q['mem_entries_per_matched_object'])} | "
+                     f"{_fmt(q['mem_label_purity'], 100, 1)} | {_fmt(q['mem_recall'], 100, 1)} | "
+                     f"{_fmt(q['wrong_candidate_share'], 100, 1)} | "
+                     f"{failure_counts(sel)[WRONG_STOP]} |")
     return lines
 
 
@@ -241,7 +291,20 @@ def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str
                            + f" | {1000 * sum(t.values()):.1f} |")
     out += ["", "`agent` is the episode's wall time minus the other modules: Algorithm 1's "
             "decisions incl. frontier extraction, planning and memory queries.", "",
-            "## The paper's orderings on these numbers", "", *_expectations(records, boot), "",
+            "## The paper's orderings on these numbers", "",
+            "Judged on paired differences (the same episodes, seeds and starts for both "
+            "methods): *holds* only where the paired 95 % bootstrap interval of Δ SR lies "
+            "above 0, *reversed* where it lies below, *not resolved* where it holds 0.", "",
+            *_expectations(records, boot), "",
+            "## Paired differences against oval", "",
+            *_paired_table(records, methods, settings, boot), "",
+            "## Memory quality (lifelong, evaluator)", "",
+            "Each episode's memory at its end, entries matched to the simulator's instances "
+            "within 0.3 m (oval_ros/benchmark/memory_quality.py), averaged over episodes; "
+            "a seen object covered >= 0.26 % of a frame (200 px at 320x240); purity counts "
+            "synonyms; wrong candidates: goal-query answers that were no instance of the "
+            "goal's category, over all answers.", "",
+            *_memory_table(records, methods), "",
             "## Methods", "", "| method | what changes | overrides |", "|---|---|---|"]
     for m in methods:
         spec = METHODS[m]
