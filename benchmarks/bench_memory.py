@@ -22,6 +22,7 @@ import numpy as np
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.matching import AssociationConfig, AssociationMode
 from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, query
 from oval_ros.memory.store import MemoryConfig, MemoryStore
@@ -83,9 +84,13 @@ def synthetic_memory(n: int, seed: int) -> tuple[LabelIndex, dict[int, MemoryEnt
     hist = np.full((8, 8, 4), 1.0 / 256, np.float32)
     for i in range(1, n + 1):
         label = f"{ADJECTIVES[int(rng.integers(10))]} {NOUNS[int(rng.integers(20))]}".strip()
+        # Label evidence as the store keeps it: the label, sometimes a second wording.
+        labels = {label: 1.0}
+        if rng.random() < 0.3:
+            labels[NOUNS[int(rng.integers(20))]] = 0.3
         entries[i] = MemoryEntry(i, label, rng.uniform(-20, 20, 3), hist,
-                                 float(rng.uniform()))
-        index.add(i, label)
+                                 float(rng.uniform()), labels=labels)
+        index.add_entry(entries[i])
     return index, entries
 
 
@@ -125,18 +130,21 @@ def main() -> None:
 
     print(f"\ninsertion, 20 detections per 640x480 frame, mean of {frames} frames:")
     with tempfile.TemporaryDirectory() as tmp:
+        paper = MemoryConfig(association=AssociationConfig(mode=AssociationMode.PAPER),
+                             use_feature_matching=False)
         cases = [
             ("no feature matching, no database", MemoryConfig(use_feature_matching=False),
              None),
+            ("paper association, no matching, no database", paper, None),
             ("SIFT matching, no database", MemoryConfig(), None),
             ("SIFT matching, SQLite synchronous=FULL", MemoryConfig(), Path(tmp) / "a.db"),
             ("SIFT matching, SQLite synchronous=NORMAL", MemoryConfig(synchronous="NORMAL"),
              Path(tmp) / "b.db"),
         ]
         for name, config, db in cases:
-            print(f"  {name:42s} {bench_insert(config, db, frames, seed=1):8.2f} ms/frame")
+            print(f"  {name:44s} {bench_insert(config, db, frames, seed=1):8.2f} ms/frame")
 
-    print("\nquery 'cup' + lexicon synonyms, ranked by confidence then distance:")
+    print("\nquery 'cup' + lexicon synonyms, ranked by evidence share, confidence, distance:")
     for n in (100, 1000, 10000):
         cold, warm, hits = bench_query(n, reps)
         print(f"  {n:6d} entries: first {cold:8.1f} us, then median {warm:7.1f} us "

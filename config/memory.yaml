@@ -20,6 +20,7 @@
     rejection_factor: 0.0         # failed verification multiplies the goal's evidence by this
     min_share: 0.3                # candidate when this share of the evidence names the goal
     share_step: 0.2               # candidates rank by share in these steps, then C
+    camera_height: 0.88           # floor_z = camera z - this (0 = floor unknown)
     buffer_size: 5                # image crops per entry (N)
     crop_max_side: 128            # crop size (px)
     feature_method: sift          # sift or orb

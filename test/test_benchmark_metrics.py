@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,10 +10,15 @@ import pytest
 
 from oval_ros.benchmark.metrics import (
     BootstrapConfig,
+    Estimate,
     bootstrap_ci,
     by_goal_index,
     failure_cause,
     failure_counts,
+    mcnemar_exact,
+    memory_summary,
+    ordering_verdict,
+    paired_difference,
     summarise,
     time_per_step,
 )
@@ -102,3 +108,41 @@ def test_time_per_step_weights_by_steps() -> None:
     assert t["render"] == pytest.approx(2.0 / 40)
     assert t["agent"] == pytest.approx(0.6 / 40)
     assert t["memory"] == 0.0
+
+
+def test_mcnemar_exact_hand_cases() -> None:
+    assert mcnemar_exact(0, 0) == 1.0
+    assert mcnemar_exact(5, 5) == 1.0
+    # 8 discordant pairs all one way: 2 * 0.5^8.
+    assert mcnemar_exact(8, 0) == pytest.approx(2 / 256)
+    assert mcnemar_exact(0, 8) == mcnemar_exact(8, 0)
+    # 1 vs 9: 2 * (C(10,0) + C(10,1)) / 2^10.
+    assert mcnemar_exact(1, 9) == pytest.approx(2 * 11 / 1024)
+
+
+def test_paired_difference_pairs_by_episode_and_resamples_pairs() -> None:
+    a = [record(i, success=i % 4 != 0, spl_value=0.5 if i % 4 else 0.0) for i in range(40)]
+    b = [dataclasses.replace(r, method="b", success=False, spl=0.0) for r in a]
+    b[1] = dataclasses.replace(b[1], success=True, spl=0.5)  # one pair both succeed
+    d = paired_difference(a, b[::-1])  # order does not matter: pairs by episode id
+    assert d.pairs == 40 and (d.a_only, d.b_only) == (29, 0)
+    assert d.sr.mean == pytest.approx(29 / 40)
+    assert d.spl.mean == pytest.approx(29 * 0.5 / 40)
+    assert d.sr.low > 0.5 and d.mcnemar_p < 1e-6
+    assert ordering_verdict(d.sr) == "holds"
+    assert ordering_verdict(Estimate(-0.2, -0.3, -0.1)) == "reversed"
+    assert ordering_verdict(Estimate(0.1, -0.05, 0.2)) == "not resolved"
+    # Unpaired episodes are left out.
+    assert paired_difference(a[:10], b[5:]).pairs == 5
+
+
+def test_memory_summary_averages_defined_values() -> None:
+    rs = [dataclasses.replace(record(0), mem_entries=10, mem_entries_per_seen_object=1.0,
+                              mem_label_purity=0.8, candidates_returned=4,
+                              wrong_candidates=1),
+          dataclasses.replace(record(1), mem_entries=20, mem_entries_per_seen_object=2.0,
+                              mem_label_purity=None, candidates_returned=0)]
+    q = memory_summary(rs)
+    assert q["mem_entries"] == 15.0 and q["mem_entries_per_seen_object"] == 1.5
+    assert q["mem_label_purity"] == 0.8 and math.isnan(q["mem_recall"])
+    assert q["wrong_candidate_share"] == 0.25

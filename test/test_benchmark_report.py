@@ -52,7 +52,12 @@ def test_markdown_tables_hold_the_numbers() -> None:
     assert ("| vlfm-like | lifelong | 2 | 0.0 [0.0, 0.0] | 0.0 [0.0, 0.0] | 40 | 1 | "
             "1 | 0 | 1 | 0 |") in md
     assert "| oval | 0 / 0 (n=1) | 100 / 50 (n=1) |" in md
-    assert "| oval SR > vlfm-like SR | lifelong | +50.0 | ✓ |" in md
+    # Paired on episodes w_0000, w_0001: oval wins one, vlfm-like none; 2 pairs cannot
+    # resolve anything (the interval of +50 points reaches 0).
+    row = next(line for line in md.splitlines() if line.startswith("| oval SR > vlfm-like"))
+    assert row.startswith("| oval SR > vlfm-like SR | lifelong | 2 | +50.0 [+0.0, +100.0] | 1 |")
+    assert row.endswith("| not resolved |")
+    assert "| vlfm-like | lifelong | 2 | -50.0 [-100.0, +0.0] | 1 / 0 | 1 |" in md
     assert "![SR and SPL vs goal index](fig.png)" in md
     # 0.4 s render over 40 steps = 10 ms per step.
     assert "| oval | lifelong | 10.0 | 0.0 | 2.5 | 0.0 | 0.0 | 7.5 | 20.0 |" in md

@@ -17,7 +17,7 @@ import pytest
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.entry import EntryConfig
-from oval_ros.memory.persistence import MemoryDB
+from oval_ros.memory.persistence import MemoryDB, SchemaError, encode_png
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,3 +159,129 @@ def test_sigkill_mid_stream_keeps_every_committed_entry(tmp_path: Path) -> None:
     # Restarted, the counter continues after the last committed id.
     assert store.next_id == max(ids) + 1
     store.close()
+
+
+# --- schema versions and the evidence fields -----------------------------------------
+
+V1_SCHEMA = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE entries (
+    id INTEGER PRIMARY KEY, scene_key TEXT NOT NULL, label TEXT NOT NULL,
+    raw_label TEXT NOT NULL, x REAL NOT NULL, y REAL NOT NULL, z REAL NOT NULL,
+    hist BLOB NOT NULL, hist_shape TEXT NOT NULL, confidence REAL NOT NULL,
+    first_seen REAL NOT NULL, last_seen REAL NOT NULL, observations INTEGER NOT NULL,
+    crops_total INTEGER NOT NULL);
+CREATE TABLE crops (
+    entry_id INTEGER NOT NULL REFERENCES entries(id) ON DELETE CASCADE,
+    seq INTEGER NOT NULL, png BLOB NOT NULL, PRIMARY KEY (entry_id, seq));
+"""
+
+
+def v1_histogram(seed: int) -> np.ndarray:
+    h = np.random.default_rng(seed).random((8, 8, 4)).astype(np.float32)
+    return h / h.sum()
+
+
+def test_version_1_file_is_migrated_in_place(tmp_path: Path) -> None:
+    db = tmp_path / "v1.db"
+    conn = sqlite3.connect(db)
+    conn.executescript(V1_SCHEMA)
+    conn.execute("INSERT INTO meta VALUES ('next_id', '4')")
+    rows = [  # id, scene, label, raw, x, y, z, seed, C, first, last, observations
+        (1, "default", "cup", "Cups", 1.0, 2.0, 0.5, 1, 0.8, 1.0, 5.0, 3),
+        (2, "default", "green desk", "green desk", -1.5, 0.25, 0.7, 2, 0.5, 2.0, 2.0, 1),
+        (3, "other", "sofa", "sofa", 4.0, 4.0, 0.4, 3, 0.9, 3.0, 9.0, 7),
+    ]
+    crop = np.full((4, 6, 3), 120, np.uint8)
+    for eid, key, label, raw, x, y, z, seed, c, first, last, obs in rows:
+        conn.execute("INSERT INTO entries VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                     (eid, key, label, raw, x, y, z, v1_histogram(seed).tobytes(), "8,8,4", c,
+                      first, last, obs, 1))
+        conn.execute("INSERT INTO crops VALUES (?, 0, ?)", (eid, encode_png(crop)))
+    conn.commit()
+    conn.close()
+
+    store = MemoryStore(db_path=db)
+    entries = store.entries()
+    assert [e.id for e in entries] == [1, 2]
+    for e, (eid, key, label, raw, x, y, z, seed, c, first, last, obs) in zip(
+            entries, rows[:2], strict=True):
+        assert (e.id, e.scene_key, e.label, e.raw_label) == (eid, key, label, raw)
+        np.testing.assert_array_equal(e.position, [x, y, z])
+        np.testing.assert_array_equal(e.histogram, v1_histogram(seed))
+        assert (e.confidence, e.first_seen, e.last_seen, e.observations) == (c, first, last,
+                                                                             obs)
+        assert e.labels == {label: pytest.approx(c * obs)}
+        assert len(e.views) == 1
+        np.testing.assert_array_equal(e.views[0], v1_histogram(seed))
+        assert (e.extent, e.extent_views, e.rejections) == (0.0, 0, 0)
+        assert len(e.crops) == 1
+        np.testing.assert_array_equal(e.crops[0], crop)
+    assert [e.id for e in store.query("desk").entries] == [2]
+    assert store.next_id == 4
+    assert store.load_scene("other") == 1 and store.entries()[0].labels == {
+        "sofa": pytest.approx(0.9 * 7)}
+    store.close()
+    conn = sqlite3.connect(db)
+    meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+    conn.close()
+    assert meta == {"next_id": "4", "schema_version": "2"}
+    # Opened again, the file is version 2 and reads the same.
+    again = MemoryStore(db_path=db)
+    assert [(e.id, e.labels) for e in again.entries()] == [
+        (1, {"cup": pytest.approx(2.4)}), (2, {"green desk": pytest.approx(0.5)})]
+    again.close()
+
+
+def test_newer_schema_is_refused(tmp_path: Path) -> None:
+    db = tmp_path / "v3.db"
+    conn = sqlite3.connect(db)
+    conn.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+    conn.execute("INSERT INTO meta VALUES ('schema_version', '3')")
+    conn.commit()
+    conn.close()
+    with pytest.raises(SchemaError, match="version 3"):
+        MemoryDB(db)
+    with pytest.raises(SchemaError, match="version 3"):
+        MemoryStore(db_path=db)
+    conn = sqlite3.connect(db)  # untouched
+    assert conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone() == (
+        "3",)
+    conn.close()
+
+
+def view_frame(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Half of the frame the same noise, the other half a colour of its own: every frame
+    is a new scene view (Sim ≈ 0.5 < novel_view) of the same place."""
+    rgb, depth = frame(0)
+    rgb[:, 80:] = ((40 * k) % 256, 200 - 30 * k, 90)
+    return rgb, depth
+
+
+def test_evidence_extent_views_and_rejections_round_trip(tmp_path: Path) -> None:
+    db = tmp_path / "mem.db"
+    store = MemoryStore(db_path=db)
+    pose = camera_pose_matrix(0.0, 0.0, 0.0, 1.0, 0.0)
+    for k, label in enumerate(["cup", "vase", "cup", "mug"]):
+        rgb, depth = view_frame(k)
+        [out] = store.insert_detections(rgb, depth, K, pose,
+                                        [Detection(label, 0.9, (10, 10, 50, 40))], float(k))
+        assert out.entry_id == 1
+    assert store.reject(1, "vase") == ["vase"]
+    [before] = store.entries()
+    assert set(before.labels) == {"cup", "mug"} and before.rejections == 1
+    assert before.extent > 0.0 and before.extent_views == 4 and len(before.views) == 4
+    store.close()
+    again = MemoryStore(db_path=db)
+    [after] = again.entries()
+    assert after.labels == before.labels
+    assert list(after.labels) == list(before.labels)  # first seen first
+    assert (after.label, after.extent, after.extent_views, after.rejections) == (
+        before.label, before.extent, before.extent_views, before.rejections)
+    assert after.position_weight == before.position_weight
+    assert len(after.views) == len(before.views)
+    for a, b in zip(after.views, before.views, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert again.query("vase").entries == []
+    assert [e.id for e in again.query("cup", ["mug"]).entries] == [1]
+    again.close()

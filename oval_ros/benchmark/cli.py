@@ -10,6 +10,10 @@ Presets (every option given explicitly overrides the preset's value):
 - ``memory``: the ``full`` dataset, lifelong only, for the memory's payoff: oval,
   paper-memory (the paper's same-label association), vlfm-like and no-memory, compared
   paired on the same episodes.
+- ``paper``: 24 worlds in groups of 10; the lifelong main comparisons (oval, vlfm-like,
+  no-memory, no-verification, no-sighting-gate) on every group (>= 300 episodes), the
+  other lifelong methods and the standard setting of Table I/III (oval, vlfm-like,
+  goat-like) on the first 15 groups (150 episodes); ``--methods`` lifts the limits.
 
 160x120 instead of the simulator's 320x240 default: rendering is ~60 % of a step and
 2.6x cheaper at that size, and the labeller's size-dependent misses scale with the image.
@@ -32,7 +36,7 @@ from oval_ros.benchmark.methods import METHODS
 from oval_ros.benchmark.pictures import FAILURES_DIR, PictureRequest
 from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
-from oval_ros.benchmark.runner import make_tasks, run_benchmark
+from oval_ros.benchmark.runner import EXECUTORS, make_tasks, run_benchmark
 from sim_bridge.episodes import load_dataset
 
 TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance",
@@ -41,7 +45,9 @@ TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance"
 
 @dataclass(frozen=True)
 class Preset:
-    """Defaults of one preset; ``methods`` per setting."""
+    """Defaults of one preset; ``methods`` per setting; ``group_limits``: setting -> method
+    -> how many of the dataset's groups (the first ones) that method runs (default all),
+    so cheap comparisons get more episodes than the rest."""
 
     worlds: int
     episodes_per_group: int
@@ -49,6 +55,13 @@ class Preset:
     width: int
     height: int
     methods: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    group_limits: dict[str, dict[str, int]] = field(default_factory=dict)
+
+
+PAPER_LIFELONG_MAIN = ("oval", "vlfm-like", "no-memory", "no-verification",
+                       "no-sighting-gate")
+PAPER_LIFELONG_OTHERS = ("goat-like", "paper-memory", "nearest-frontier", "no-distance",
+                         "no-semantic", "no-footprint")
 
 
 PRESETS: dict[str, Preset] = {
@@ -56,6 +69,13 @@ PRESETS: dict[str, Preset] = {
     "full": Preset(8, 10, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
     "memory": Preset(8, 10, 500, 160, 120, {
         LIFELONG: ("oval", "paper-memory", "vlfm-like", "no-memory")}),
+    # 24 worlds give 30+ whole-floor groups of 10: >= 300 lifelong episodes for the main
+    # comparisons, 150 (15 groups) for the other ablations and for Table I/III's standard.
+    "paper": Preset(24, 10, 500, 160, 120, {
+        LIFELONG: PAPER_LIFELONG_MAIN + PAPER_LIFELONG_OTHERS,
+        STANDARD: ("oval", "vlfm-like", "goat-like")},
+        {LIFELONG: dict.fromkeys(PAPER_LIFELONG_OTHERS, 15),
+         STANDARD: dict.fromkeys(("oval", "vlfm-like", "goat-like"), 15)}),
 }
 
 
@@ -92,7 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", type=_resolution, help="camera WxH (preset: 160x120)")
     p.add_argument("--max-steps", type=int, help="step budget per goal (preset)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                   help="worker processes (default: one per core)")
+                   help="worker processes (default: one per core; with --executor ray and "
+                        "no --ray-address: the private Ray instance's CPUs)")
+    p.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="local process pool (default) or a Ray cluster")
+    p.add_argument("--ray-address", help="Ray cluster to join ('auto', or "
+                   "'ray://HEAD:10001'); default: start a private local instance")
     p.add_argument("--methods", type=_names,
                    help=f"comma list of {', '.join(METHODS)} (preset)")
     p.add_argument("--setting", choices=(*SETTINGS, "both"),
@@ -141,12 +166,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.failure_pictures:
         folder.mkdir(parents=True, exist_ok=True)
         pictures = PictureRequest(str(folder), tuple(args.failure_pictures))
+    limits = {} if args.methods else preset.group_limits
     tasks = [t for s, ms in plan.items()
-             for t in make_tasks(dataset, ms, [s], settings, pictures)]
+             for t in make_tasks(dataset, ms, [s], settings, pictures)
+             if t.group_index < limits.get(s, {}).get(t.method, len(dataset.groups))]
     total = sum(t.episodes for t in tasks)
     progress = None if args.no_progress else Progress(total, "oval_benchmark ")
     t0 = time.monotonic()
-    records = run_benchmark(tasks, args.workers, progress)
+    if args.ray_address and args.executor != "ray":
+        raise SystemExit("--ray-address needs --executor ray")
+    records = run_benchmark(tasks, args.workers, progress, args.executor, args.ray_address)
     if progress is not None:
         progress.close()
     info = RunInfo(
@@ -154,7 +183,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         machine=machine_description(), wall_seconds=time.monotonic() - t0,
         workers=args.workers, settings=settings, worlds=len(dataset.worlds),
         groups=len(dataset.groups), episodes=sum(len(g.episodes) for g in dataset.groups),
-        failure_pictures=pictures.methods if pictures else ())
+        failure_pictures=pictures.methods if pictures else (), executor=args.executor)
     report = write_outputs(records, info, args.out)
     print(f"{len(records)} episodes -> {report}")
 

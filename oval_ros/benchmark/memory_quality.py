@@ -106,10 +106,15 @@ def match_entries(entries: Iterable[EntryView], objects: Sequence[ObjectInstance
     return out
 
 
+@lru_cache(maxsize=1)
+def _lexicon() -> SynonymProvider:
+    return SynonymProvider()
+
+
 @lru_cache(maxsize=256)
 def category_terms(category: str) -> tuple[str, ...]:
     """The category and its lexicon synonyms, normalised (what counts as naming it)."""
-    expansion = SynonymProvider().expand(category)
+    expansion = _lexicon().expand(category)
     terms = [normalise_label(category), *(normalise_label(s) for s in expansion.synonyms)]
     return tuple(dict.fromkeys(t for t in terms if t))
 

@@ -61,6 +61,7 @@ class RunInfo:
     groups: int
     episodes: int
     failure_pictures: tuple[str, ...] = ()
+    executor: str = "local"
 
 
 def machine_description() -> str:
@@ -227,9 +228,10 @@ def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str
         "# Lifelong ObjectNav benchmark", "",
         f"- command: `{info.command}`",
         f"- machine: {info.machine}",
-        f"- wall time: {info.wall_seconds / 60:.1f} min on {info.workers} worker(s)",
-        f"- data: {info.worlds} generated worlds, {info.groups} groups, {info.episodes} "
-        f"episodes per (method, setting); seed {s.seed}",
+        f"- wall time: {info.wall_seconds / 60:.1f} min on {info.workers} worker(s), "
+        f"{info.executor} executor",
+        f"- data: {info.worlds} generated worlds, {info.groups} groups, up to "
+        f"{info.episodes} episodes per (method, setting) (see 'Every method'); seed {s.seed}",
         f"- camera {s.width}x{s.height}, step budget {s.max_steps}, labeller noise scale "
         f"{s.noise}, vocabulary {s.vocabulary or 'packaged'}, lexicon "
         f"{s.lexicon or 'packaged'}",

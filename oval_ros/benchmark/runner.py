@@ -1,16 +1,27 @@
-"""Runs every (method, setting, group) task, serially or on worker processes.
+"""Runs every (method, setting, group) task, serially, on worker processes or on Ray.
 
 A worker takes whole groups (lifelong state never crosses processes) and every random
 stream comes from (seed, group, episode), never from which worker ran what, so a parallel
-run gives the same records as a serial one; records are sorted by (setting, method,
-episode id) before they are returned.
+or distributed run gives the same records as a serial one; records are sorted by (setting,
+method, episode id) before they are returned.
+
+Executors: ``local`` (the default) is a 'spawn' process pool on this machine; ``ray`` sends
+the same tasks to a Ray cluster (``ray_address``: "auto" or "ray://host:10001" for a running
+cluster; None starts a private local instance with ``workers`` CPUs). A task carries all it
+needs: the world is regenerated from its seed (and checked against its content hash), and
+failure pictures come back as PNG bytes that this process writes, so workers on other
+machines share no disk with it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
+import os
+import tempfile
 from collections.abc import Callable, Sequence
-from typing import TypeVar
+from pathlib import Path
+from typing import Any, TypeVar
 
 from oval_ros.benchmark.episode import SETTINGS, GroupTask, RunSettings, run_group_task
 from oval_ros.benchmark.methods import METHODS
@@ -80,7 +91,72 @@ def execute(tasks: Sequence[GroupTask], workers: int,
     return [item for i in range(len(tasks)) for item in results[i]]
 
 
-def run_benchmark(tasks: Sequence[GroupTask], workers: int, progress: Progress | None = None
+EXECUTORS: tuple[str, ...] = ("local", "ray")
+
+
+def _run_detached(task: GroupTask) -> tuple[list[EpisodeRecord], dict[str, bytes]]:
+    """Ray worker side: run one task with its pictures drawn into a private folder and
+    returned as bytes (the worker may share no disk with the caller)."""
+    if task.pictures is None:
+        return run_group_task(task), {}
+    with tempfile.TemporaryDirectory(prefix="oval_pictures_") as folder:
+        local = dataclasses.replace(task, pictures=dataclasses.replace(task.pictures,
+                                                                       directory=folder))
+        records = run_group_task(local)
+        return records, {p.name: p.read_bytes() for p in Path(folder).glob("*.png")}
+
+
+def ray_runtime_env() -> dict[str, Any]:
+    """Worker environment of a Ray run: this checkout's source first on PYTHONPATH when it
+    exists there (same machine); elsewhere the workers' installed oval_ros is used."""
+    root = str(Path(__file__).resolve().parents[2])
+    path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
+    return {"env_vars": {"PYTHONPATH": path}}
+
+
+def execute_ray(tasks: Sequence[GroupTask], workers: int, address: str | None = None,
+                progress: Progress | None = None) -> list[EpisodeRecord]:
+    """All tasks' records on Ray, in task order (see the module docstring)."""
+    import ray  # optional at import time: only this executor needs it
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address is None:
+            ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False,
+                     runtime_env=ray_runtime_env())
+        else:
+            ray.init(address=address, log_to_driver=False, runtime_env=ray_runtime_env())
+    try:
+        remote = ray.remote(num_cpus=1)(_run_detached)
+        order = sorted(range(len(tasks)), key=lambda i: -tasks[i].episodes)
+        pending = {remote.remote(tasks[i]): i for i in order}
+        results: dict[int, list[EpisodeRecord]] = {}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                i = pending.pop(ref)
+                records, pictures = ray.get(ref)
+                results[i] = records
+                request = tasks[i].pictures
+                for name, data in pictures.items():
+                    if request is not None:
+                        (Path(request.directory) / name).write_bytes(data)
+                if progress is not None:
+                    progress.advance(tasks[i].episodes)
+    finally:
+        if started_here:
+            ray.shutdown()
+    return [r for i in range(len(tasks)) for r in results[i]]
+
+
+def run_benchmark(tasks: Sequence[GroupTask], workers: int, progress: Progress | None = None,
+                  executor: str = "local", ray_address: str | None = None
                   ) -> list[EpisodeRecord]:
     """Every task's episode records, sorted by :func:`record_key`."""
-    return sorted(execute(tasks, workers, run_group_task, progress), key=record_key)
+    if executor == "ray":
+        records = execute_ray(tasks, workers, ray_address, progress)
+    elif executor == "local":
+        records = execute(tasks, workers, run_group_task, progress)
+    else:
+        raise ValueError(f"unknown executor {executor!r}; known: {', '.join(EXECUTORS)}")
+    return sorted(records, key=record_key)

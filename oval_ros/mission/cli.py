@@ -14,9 +14,15 @@ import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
+from oval_ros.benchmark.memory_quality import EntryView, memory_quality
 from oval_ros.mission.graph import NodeGraph, ros_environment
 from sim_bridge.labeller import evaluation_category_of
+from sim_bridge.world import World
 from sim_bridge.world_generator import generate_world
 
 DEFAULT_GOALS = "cup,remote control,sofa,bed,fridge"
@@ -113,8 +119,11 @@ def main(argv: list[str] | None = None) -> int:
                 client.continue_group(120.0)
             record = GoalRecord(i, goal, evaluation_category_of(goal))
             client.run_goal(record, group, args.goal_timeout)
+            record.memory_quality = evaluate_memory(world, args.floor, record.entries,
+                                                    client.max_pixels, client.frame_pixels)
             records.append(record)
             say(format_row(record))
+            say(format_memory(record.memory_quality))
     except KeyboardInterrupt:
         say("interrupted: stopping the graph")
         code = 130
@@ -145,6 +154,26 @@ def format_row(r: object) -> str:
             f"success={'yes' if d['success'] else 'no ':<3} steps={d['steps']:<4} "
             f"path={d['travelled']:.2f} m  l={shortest} m  SPL={d['spl']:.3f}  "
             f"memory_used={'yes' if d['memory_used'] else 'no'}  ({d['seconds']:.0f} s)")
+
+
+def evaluate_memory(world: World, floor: int, entries: list[dict[str, Any]],
+                    max_pixels: NDArray[np.int64], frame_pixels: int) -> dict[str, float | int]:
+    """Evaluator: the memory's quality against the world's instances on this floor."""
+    views = [EntryView(int(e["id"]), str(e["label"]),
+                       (float(e["position"][0]), float(e["position"][1]),
+                        float(e["position"][2]))) for e in entries]
+    objects = [o for o in world.objects if o.floor == floor]
+    return memory_quality(views, objects, dict(enumerate(max_pixels.tolist())),
+                          max(frame_pixels, 1)).to_dict()
+
+
+def format_memory(q: dict[str, float | int]) -> str:
+    """One line of memory quality."""
+    return (f"  memory: {q['entries']} entries for {q['seen_objects']} seen objects "
+            f"({q['entries_per_seen_object']:.2f} per seen object, "
+            f"{q['entries_per_matched_object']:.2f} per matched object), label purity "
+            f"{100 * q['label_purity']:.0f} %, recall {100 * q['recall']:.0f} %, "
+            f"{q['phantoms']} phantoms")
 
 
 def format_totals(records: list) -> str:

@@ -12,20 +12,24 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
+from numpy.typing import NDArray
 from oval_interfaces.msg import FrontierArray, MemoryEntryArray, NavigationStatus
 from oval_interfaces.srv import EvaluateStop, MemoryStore, RequestGoal, SimReset
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from oval_ros import qos
+from oval_ros.benchmark.memory_quality import seen_pixels
 from oval_ros.mapping.obstacle_map import OccupancyExport
-from oval_ros.ros_convert import msg_to_occupancy, stamp_to_ns
+from oval_ros.ros_convert import ConversionError, image_to_numpy, msg_to_occupancy, stamp_to_ns
 from sim_bridge.ground_truth import spl
 
 
@@ -57,6 +61,8 @@ class GoalRecord:
     occupancy: OccupancyExport | None = None
     frontiers: list[tuple[float, float]] = field(default_factory=list)
     entries: list[dict[str, Any]] = field(default_factory=list)
+    # Evaluator: the memory's quality at the goal's end (oval_ros.benchmark.memory_quality).
+    memory_quality: dict[str, float | int] = field(default_factory=dict)
 
 
 class MissionClient:
@@ -87,12 +93,25 @@ class MissionClient:
         n.create_subscription(MarkerArray, "navigation/markers", self._keep_last(self.markers),
                               qos.LATCHED)
         n.create_subscription(PoseStamped, "pose", self.poses.append, qos.SENSOR_SUB_RELIABLE)
+        # Evaluator: how much of each instance the camera showed (seen objects).
+        self.max_pixels: NDArray[np.int64] = np.zeros(0, np.int64)
+        self.frame_pixels = 0
+        n.create_subscription(Image, "camera/segmentation/image_raw", self._on_segmentation,
+                              qos.SENSOR_SUB_RELIABLE)
         self.reset = n.create_client(SimReset, "sim/reset")
         self.evaluate = n.create_client(EvaluateStop, "evaluation/evaluate_stop")
         self.request = n.create_client(RequestGoal, "navigation/request_goal")
         self.cancel = n.create_client(Trigger, "navigation/cancel")
         self.clear_map = n.create_client(Trigger, "map/clear")
         self.clear_memory = n.create_client(MemoryStore, "memory/clear")
+
+    def _on_segmentation(self, msg: Image) -> None:
+        try:
+            seg = image_to_numpy(msg, ("32SC1",))
+        except ConversionError:
+            return
+        self.max_pixels = seen_pixels(self.max_pixels, seg.astype(np.int32, copy=False))
+        self.frame_pixels = int(seg.shape[0] * seg.shape[1])
 
     @staticmethod
     def _keep_last(box: list[Any]) -> Callable[[Any], None]:
@@ -159,6 +178,7 @@ class MissionClient:
             if not answer.success:
                 raise MissionError(f"{client.srv_name}: {answer.message}")
         self._reset(SimReset.Request(world_seed=world_seed, floor=floor), timeout)
+        self.max_pixels = np.zeros(0, np.int64)
 
     def continue_group(self, timeout: float) -> None:
         """The next goal of the group starts where the last ended (the paper's protocol);
@@ -220,6 +240,9 @@ class MissionClient:
             record.entries = [
                 {"id": int(e.id), "label": e.label, "confidence": float(e.confidence),
                  "position": [e.position.x, e.position.y, e.position.z],
+                 "labels": dict(zip(e.labels, (float(w) for w in e.label_weights),
+                                    strict=False)),
+                 "extent": float(e.extent), "rejections": int(e.rejections),
                  "observations": int(e.observations), "scene_key": e.scene_key}
                 for e in self.entries[-1].entries
             ]

@@ -37,7 +37,7 @@ def write_report(out: Path, world: World, floor: int, records: list[GoalRecord],
             "shortest_path": r.shortest if math.isfinite(r.shortest) else None,
             "spl": r.spl, "memory_used": r.memory_used,
             "candidates_tried": r.candidates_tried, "frontiers_tried": r.frontiers_tried,
-            "seconds": r.seconds, "picture": name,
+            "seconds": r.seconds, "picture": name, "memory_quality": r.memory_quality,
         })
     (out / "summary.json").write_text(json.dumps(
         {"world": world.name, "floor": floor, "options": options, "goals": summary},

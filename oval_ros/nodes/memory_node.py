@@ -111,6 +111,9 @@ class MemoryNode(Node):
                 self, "feature_method", "sift", "local features: sift or orb")),
             use_feature_matching=declare(self, "use_feature_matching", True,
                                          "match crops in the ambiguous band"),
+            camera_height=declare(self, "camera_height", 0.88, "camera above the floor (m): "
+                                  "floor points leave an object's position (0 = floor "
+                                  "unknown)", 0.0, 3.0) or None,
         )
         db_param = declare(self, "db_path", "", "SQLite file ('' = $ROS_HOME/oval/memory."
                            "sqlite)", read_only=True)
