@@ -38,7 +38,7 @@ def test_ray_matches_the_serial_run(tmp_path: Path) -> None:
     serial = execute(serial_tasks, workers=1)
     try:
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 runtime_env=ray_runtime_env())
+                 runtime_env=ray_runtime_env(), _node_ip_address="127.0.0.1")
     except Exception as err:
         pytest.skip(f"a local Ray instance cannot start here: {err}")
     try:

@@ -9,7 +9,7 @@ import numpy as np
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detection, Detections, MemoryEntryArray
-from oval_interfaces.srv import MemoryStore, QueryMemory, RemoveMemoryEntry
+from oval_interfaces.srv import MemoryStore, QueryMemory, RejectMemoryEntry, RemoveMemoryEntry
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
 
@@ -104,10 +104,20 @@ def test_insert_query_remove_and_restart(
     query2 = probe.node.create_client(QueryMemory, "memory/query")
     again = probe.call(query2, QueryMemory.Request(goal="couch"), timeout=30)
     assert [e.id for e in again.entries] == [entry.id]
+    assert list(again.entries[0].labels) == ["grey couch"] and again.entries[0].extent > 0.0
+    # "Entry N is not a sofa": its sofa evidence goes, the object stays (a real object).
+    reject = probe.node.create_client(RejectMemoryEntry, "memory/reject")
+    answer = probe.call(reject, RejectMemoryEntry.Request(id=entry.id, goal="sofa",
+                                                          synonyms=["couch"]))
+    assert answer.success and list(answer.discounted) == ["grey couch"], answer.message
+    assert not probe.call(reject, RejectMemoryEntry.Request(id=999, goal="sofa")).success
+    assert not probe.call(reject, RejectMemoryEntry.Request(id=entry.id, goal="wall")).success
+    assert not probe.call(query2, QueryMemory.Request(goal="couch")).entries
+    assert probe.wait(lambda: bool(entries) and any(
+        e.rejections == 1 for e in entries[-1].entries), 30)
     remove = probe.node.create_client(RemoveMemoryEntry, "memory/remove")
     assert probe.call(remove, RemoveMemoryEntry.Request(id=entry.id)).success
     assert not probe.call(remove, RemoveMemoryEntry.Request(id=entry.id)).success
-    assert not probe.call(query2, QueryMemory.Request(goal="couch")).entries
     save = probe.node.create_client(MemoryStore, "memory/save")
     assert not probe.call(save, MemoryStore.Request(scene_key="other")).success
     assert probe.call(save, MemoryStore.Request(scene_key="")).success

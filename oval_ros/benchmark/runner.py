@@ -122,8 +122,9 @@ def execute_ray(tasks: Sequence[GroupTask], workers: int, address: str | None = 
     started_here = not ray.is_initialized()
     if started_here:
         if address is None:
+            # A private instance on the loopback only (nothing leaves this machine).
             ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False,
-                     runtime_env=ray_runtime_env())
+                     runtime_env=ray_runtime_env(), _node_ip_address="127.0.0.1")
         else:
             ray.init(address=address, log_to_driver=False, runtime_env=ray_runtime_env())
     try:
