@@ -60,17 +60,31 @@ def detections(rng: np.random.Generator, n: int) -> list[Detection]:
     return out
 
 
-def bench_insert(config: MemoryConfig, db: Path | None, frames: int, seed: int) -> float:
-    """Mean ms per frame of 20 detections; the robot wanders a 2 m square (many matches)."""
+def object_depth(rng: np.random.Generator, dets: list[Detection]) -> np.ndarray:
+    """A depth camera's view: a wall at 4.5 m, each box an object at 1-3.5 m (1 cm noise)."""
+    depth = np.full((480, 640), 4.5, np.float32)
+    for det in dets:
+        x0, y0, x1, y1 = det.box
+        d = float(rng.uniform(1.0, 3.5))
+        depth[y0:y1, x0:x1] = d + rng.normal(0.0, 0.01, (y1 - y0, x1 - x0))
+    return depth
+
+
+def bench_insert(config: MemoryConfig, db: Path | None, frames: int, seed: int,
+                 noise_depth: bool = False) -> float:
+    """Mean ms per frame of 20 detections; the robot wanders a 2 m square (many matches).
+    ``noise_depth``: every pixel an independent depth in 1-4 m (a worst case: every box's
+    points spread over 3 m) instead of objects in front of a wall."""
     rng = np.random.default_rng(seed)
     store = MemoryStore(config, db_path=db)
     times = []
     for _ in range(frames):
         rgb = textured_frame(rng)
-        depth = rng.uniform(1.0, 4.0, (480, 640)).astype(np.float32)
         pose = camera_pose_matrix(float(rng.uniform(0, 2)), float(rng.uniform(0, 2)),
                                   float(rng.uniform(-np.pi, np.pi)), 0.88, 0.0)
         dets = detections(rng, 20)
+        depth = (rng.uniform(1.0, 4.0, (480, 640)).astype(np.float32) if noise_depth
+                 else object_depth(rng, dets))
         t = time.perf_counter()
         store.insert_detections(rgb, depth, K, pose, dets, 0.0)
         times.append(time.perf_counter() - t)
@@ -132,9 +146,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         paper = MemoryConfig(association=AssociationConfig(mode=AssociationMode.PAPER),
                              use_feature_matching=False)
+        no_match = MemoryConfig(use_feature_matching=False)
+        print(f"  {'no feature matching, per-pixel random depth':44s} "
+              f"{bench_insert(no_match, None, frames, 1, noise_depth=True):8.2f} ms/frame")
         cases = [
-            ("no feature matching, no database", MemoryConfig(use_feature_matching=False),
-             None),
+            ("no feature matching, no database", no_match, None),
             ("paper association, no matching, no database", paper, None),
             ("SIFT matching, no database", MemoryConfig(), None),
             ("SIFT matching, SQLite synchronous=FULL", MemoryConfig(), Path(tmp) / "a.db"),

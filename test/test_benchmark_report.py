@@ -11,12 +11,13 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from oval_ros.benchmark.cli import build_parser, main
+from oval_ros.benchmark.cli import PRESETS, build_parser, main, select_tasks
 from oval_ros.benchmark.episode import RunSettings
 from oval_ros.benchmark.pictures import picture_name
 from oval_ros.benchmark.progress import Progress, format_bar, format_duration
 from oval_ros.benchmark.records import EpisodeRecord, csv_columns
 from oval_ros.benchmark.report import RunInfo, load_records, render_markdown, write_outputs
+from sim_bridge.episodes import Dataset, Episode, Group, WorldRef
 
 
 def rec(method: str, setting: str, idx: int, success: bool, spl: float,
@@ -145,3 +146,23 @@ def test_category_table_counts_successes() -> None:
     assert "## Successes by goal category (lifelong)" in md
     assert "| cup | 1/2 | 0/2 |" in md
     assert "![" not in md
+
+
+def test_paper_preset_gives_each_method_its_share_of_the_groups() -> None:
+    groups = tuple(Group(f"w{k}", 0.0, (Episode(f"w{k}_0", f"w{k}", 1, 0, 0.0,
+                                               (1.0, 1.0, 0.0), 0.0, "cup", 2.0),))
+                   for k in range(40))
+    dataset = Dataset(0, "test", tuple(WorldRef(f"w{k}", k, "h") for k in range(40)), groups)
+    preset = PRESETS["paper"]
+    tasks = select_tasks(dataset, preset.methods, RunSettings(), None, preset.group_limits)
+    counts: dict[tuple[str, str], int] = {}
+    for t in tasks:
+        counts[(t.setting, t.method)] = counts.get((t.setting, t.method), 0) + 1
+    for m in ("oval", "vlfm-like", "no-memory", "no-verification", "no-sighting-gate"):
+        assert counts[("lifelong", m)] == 40
+    for m in ("goat-like", "paper-memory", "nearest-frontier", "no-distance", "no-semantic",
+              "no-footprint"):
+        assert counts[("lifelong", m)] == 15
+    assert {m: n for (s, m), n in counts.items() if s == "standard"} == {
+        "oval": 10, "vlfm-like": 10, "goat-like": 10}
+    assert select_tasks(dataset, {"lifelong": ("goat-like",)}, RunSettings(), None, {}) != []

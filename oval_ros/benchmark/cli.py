@@ -12,8 +12,9 @@ Presets (every option given explicitly overrides the preset's value):
   paired on the same episodes.
 - ``paper``: 24 worlds in groups of 10; the lifelong main comparisons (oval, vlfm-like,
   no-memory, no-verification, no-sighting-gate) on every group (>= 300 episodes), the
-  other lifelong methods and the standard setting of Table I/III (oval, vlfm-like,
-  goat-like) on the first 15 groups (150 episodes); ``--methods`` lifts the limits.
+  other lifelong methods on the first 15 groups (150 episodes) and the standard setting of
+  Table I/III (oval, vlfm-like, goat-like) on the first 10 (100); ``--methods`` lifts the
+  limits.
 
 160x120 instead of the simulator's 320x240 default: rendering is ~60 % of a step and
 2.6x cheaper at that size, and the labeller's size-dependent misses scale with the image.
@@ -31,13 +32,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from oval_ros.benchmark.dataset import build_dataset, read_goal_file, trim_dataset
-from oval_ros.benchmark.episode import LIFELONG, SETTINGS, STANDARD, RunSettings
+from oval_ros.benchmark.episode import LIFELONG, SETTINGS, STANDARD, GroupTask, RunSettings
 from oval_ros.benchmark.methods import METHODS
 from oval_ros.benchmark.pictures import FAILURES_DIR, PictureRequest
 from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
 from oval_ros.benchmark.runner import EXECUTORS, make_tasks, run_benchmark
-from sim_bridge.episodes import load_dataset
+from sim_bridge.episodes import Dataset, load_dataset
 
 TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance",
                  "no-semantic")
@@ -69,13 +70,13 @@ PRESETS: dict[str, Preset] = {
     "full": Preset(8, 10, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
     "memory": Preset(8, 10, 500, 160, 120, {
         LIFELONG: ("oval", "paper-memory", "vlfm-like", "no-memory")}),
-    # 24 worlds give 30+ whole-floor groups of 10: >= 300 lifelong episodes for the main
-    # comparisons, 150 (15 groups) for the other ablations and for Table I/III's standard.
+    # 24 worlds give 34 whole-floor groups of 10: 340 lifelong episodes for the main
+    # comparisons, 150 (15 groups) for the other ablations, 100 for Table I/III's standard.
     "paper": Preset(24, 10, 500, 160, 120, {
         LIFELONG: PAPER_LIFELONG_MAIN + PAPER_LIFELONG_OTHERS,
         STANDARD: ("oval", "vlfm-like", "goat-like")},
         {LIFELONG: dict.fromkeys(PAPER_LIFELONG_OTHERS, 15),
-         STANDARD: dict.fromkeys(("oval", "vlfm-like", "goat-like"), 15)}),
+         STANDARD: dict.fromkeys(("oval", "vlfm-like", "goat-like"), 10)}),
 }
 
 
@@ -130,6 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def select_tasks(dataset: Dataset, plan: dict[str, tuple[str, ...]], settings: RunSettings,
+                 pictures: PictureRequest | None,
+                 limits: dict[str, dict[str, int]]) -> list[GroupTask]:
+    """The tasks of ``plan`` (setting -> methods), each method on the first
+    ``limits[setting][method]`` groups (all where no limit is given)."""
+    return [t for s, ms in plan.items()
+            for t in make_tasks(dataset, ms, [s], settings, pictures)
+            if t.group_index < limits.get(s, {}).get(t.method, len(dataset.groups))]
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the ``oval_benchmark`` console script."""
     args = build_parser().parse_args(argv)
@@ -166,10 +177,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.failure_pictures:
         folder.mkdir(parents=True, exist_ok=True)
         pictures = PictureRequest(str(folder), tuple(args.failure_pictures))
-    limits = {} if args.methods else preset.group_limits
-    tasks = [t for s, ms in plan.items()
-             for t in make_tasks(dataset, ms, [s], settings, pictures)
-             if t.group_index < limits.get(s, {}).get(t.method, len(dataset.groups))]
+    tasks = select_tasks(dataset, plan, settings, pictures,
+                         {} if args.methods else preset.group_limits)
     total = sum(t.episodes for t in tasks)
     progress = None if args.no_progress else Progress(total, "oval_benchmark ")
     t0 = time.monotonic()

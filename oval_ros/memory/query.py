@@ -130,14 +130,6 @@ def share_step_of(share: float, step: float) -> float:
     return math.floor(share / step + 1e-9) * step
 
 
-def goal_share(entry: MemoryEntry, names: set[str]) -> float:
-    """Share of the entry's label evidence on labels in ``names`` (0 with no evidence)."""
-    total = entry.total_evidence()
-    if total <= 0.0:
-        return 0.0
-    return sum(w for label, w in entry.labels.items() if label in names) / total
-
-
 def rank_entries(
     entries: Iterable[MemoryEntry],
     shares: Mapping[int, float] | None = None,
@@ -147,17 +139,16 @@ def rank_entries(
     """Largest share first (in ``share_step`` steps), then highest confidence, then nearest
     to ``position`` (its first 2 or 3 axes), then id."""
     step = (config or QueryConfig()).share_step
-
-    def bucket(e: MemoryEntry) -> float:
-        return -share_step_of((shares or {}).get(e.id, 1.0), step)
-
+    got = shares or {}
     if position is None:
-        return sorted(entries, key=lambda e: (bucket(e), -e.confidence, e.id))
+        return sorted(entries, key=lambda e: (
+            -share_step_of(got.get(e.id, 1.0), step), -e.confidence, e.id))
     target = [float(c) for c in position]
     n = len(target)
     # tolist() then math.dist: about 3x faster than numpy element access per entry.
     return sorted(entries, key=lambda e: (
-        bucket(e), -e.confidence, math.dist(target, e.position.tolist()[:n]), e.id))
+        -share_step_of(got.get(e.id, 1.0), step), -e.confidence,
+        math.dist(target, e.position.tolist()[:n]), e.id))
 
 
 def query(
@@ -179,7 +170,18 @@ def query(
     ids: set[int] = set()
     for label in names:
         ids |= index.ids_by_label[label]
-    shares = {i: goal_share(entries[i], names) for i in ids}
-    hits = [entries[i] for i in ids if shares[i] >= cfg.min_share - 1e-12]
-    kept = {e.id: shares[e.id] for e in hits}
+    hits: list[MemoryEntry] = []
+    kept: dict[int, float] = {}
+    floor = cfg.min_share - 1e-12
+    for i in ids:  # the share of evidence naming the query; this loop is its cost
+        entry = entries[i]
+        total = hit = 0.0
+        for label, weight in entry.labels.items():
+            total += weight
+            if label in names:
+                hit += weight
+        share = hit / total if total > 0.0 else 0.0
+        if share >= floor:
+            hits.append(entry)
+            kept[i] = share
     return QueryResult(rank_entries(hits, kept, position, cfg), terms, rejected, kept)

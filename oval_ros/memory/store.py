@@ -346,15 +346,21 @@ class MemoryStore:
         acfg = self.config.association
         truncated = new.extent_views == 0
         gate = association_gate(e.extent, new.extent, truncated, acfg)
+        # A cheap bound first (plain floats, a hair of slack): most neighbours are far.
+        a, b = e.position, new.position
+        reach = acfg.band_factor * gate * (1.0 + 1e-9)
+        if any(abs(float(a[k]) - float(b[k])) > reach for k in range(3)):
+            return None
         dist = float(np.linalg.norm(e.position - new.position))
         if dist > acfg.band_factor * gate or not sizes_compatible(
                 e.extent, e.extent_views > 0, new.extent, truncated, acfg):
             return None
-        sim = max((scene_similarity(e.views, v) for v in new.views), default=0.0)
-        if sim < acfg.scene_min:
-            return None
+        # The cheap tests first: the scene similarity compares every pair of views.
         margin = 0.5 * e.extent + acfg.occlusion_margin
         if occluded(e.position, frame.depth, frame.intrinsics, frame.t_map_optical, margin):
+            return None
+        sim = max((scene_similarity(e.views, v) for v in new.views), default=0.0)
+        if sim < acfg.scene_min:
             return None
         return dist, gate, association_score(sim, dist, gate, self.config.match)
 
