@@ -23,6 +23,7 @@ from oval_ros.benchmark.methods import (
 )
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.scoring import nearest_frontier
+from oval_ros.memory.matching import AssociationMode
 from oval_ros.memory.synonyms import SynonymProvider
 from oval_ros.navigation import agent as agent_module
 from oval_ros.navigation.agent import FrontierPolicy
@@ -54,12 +55,15 @@ def test_overrides_set_nested_fields() -> None:
     goat = method_config("goat-like", BASE)
     assert goat.bench.closed_vocabulary == CLOSED_VOCABULARY and not goat.bench.use_synonyms
     assert method_config("no-memory", BASE).bench.reset_memory_each_goal is True
+    paper = method_config("paper-memory", BASE).system.memory.association
+    assert paper.mode is AssociationMode.PAPER
+    assert BASE.system.memory.association.mode is AssociationMode.INSTANCE
     with pytest.raises(ValueError, match="no field"):
         set_path(MethodConfig(), "system.agent.no_such_switch", 1)
     with pytest.raises(ValueError, match="unknown method"):
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
-    assert len(METHODS) == 10
+    assert len(METHODS) == 11
 
 
 def test_closed_set_labeller_drops_open_vocabulary_labels() -> None:

@@ -146,3 +146,12 @@ def test_memory_summary_averages_defined_values() -> None:
     assert q["mem_entries"] == 15.0 and q["mem_entries_per_seen_object"] == 1.5
     assert q["mem_label_purity"] == 0.8 and math.isnan(q["mem_recall"])
     assert q["wrong_candidate_share"] == 0.25
+
+
+def test_goal_index_curve_pools_goals_after_the_tenth() -> None:
+    records = [record(k, success=k % 2 == 0, spl_value=0.5 if k % 2 == 0 else 0.0)
+               for k in range(13)]
+    curve = by_goal_index(records)
+    assert sorted(curve) == list(range(11))
+    assert curve[9] == (0.0, 0.0, 1)  # the 10th goal on its own
+    assert curve[10] == (pytest.approx(2 / 3), pytest.approx(1 / 3), 3)  # goals 11-13

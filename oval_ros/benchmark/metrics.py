@@ -126,11 +126,16 @@ def summarise(records: Sequence[EpisodeRecord], config: BootstrapConfig | None =
     )
 
 
-def by_goal_index(records: Iterable[EpisodeRecord]) -> dict[int, tuple[float, float, int]]:
-    """goal index in the group -> (SR, SPL, episodes): the paper's Fig. 5 curve."""
+FIG5_LAST_INDEX = 10  # goals 1..10 get a point each; later ones share the bin "11+"
+
+
+def by_goal_index(records: Iterable[EpisodeRecord], last: int = FIG5_LAST_INDEX
+                  ) -> dict[int, tuple[float, float, int]]:
+    """goal index in the group -> (SR, SPL, episodes): the paper's Fig. 5 curve; indices
+    from ``last`` on (the 11th goal and later) are pooled under ``last``."""
     groups: dict[int, list[EpisodeRecord]] = {}
     for r in records:
-        groups.setdefault(r.goal_index, []).append(r)
+        groups.setdefault(min(r.goal_index, last), []).append(r)
     return {
         k: (float(np.mean([r.success for r in rs])), float(np.mean([r.spl for r in rs])),
             len(rs))

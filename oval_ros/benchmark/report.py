@@ -18,6 +18,7 @@ from PIL import Image, ImageDraw
 from oval_ros.benchmark.episode import LIFELONG, STANDARD, RunSettings
 from oval_ros.benchmark.methods import METHODS, describe_overrides
 from oval_ros.benchmark.metrics import (
+    FIG5_LAST_INDEX,
     BootstrapConfig,
     Estimate,
     by_goal_index,
@@ -157,6 +158,11 @@ def _paired_table(records: Sequence[EpisodeRecord], methods: Sequence[str],
     return lines
 
 
+def _goal_bin(index: int) -> str:
+    """Fig. 5's label of a goal index (0-based): "3", or "11+" for the pooled last bin."""
+    return f"{index + 1}+" if index >= FIG5_LAST_INDEX else f"{index + 1}"
+
+
 def _fmt(value: float, scale: float = 1.0, digits: int = 2) -> str:
     return "–" if math.isnan(value) else f"{scale * value:.{digits}f}"
 
@@ -272,7 +278,8 @@ def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str
     curves = {m: by_goal_index(_select(records, m, LIFELONG)) for m in methods}
     indices = sorted({k for c in curves.values() for k in c})
     if indices:
-        out += ["| method | " + " | ".join(f"goal {k + 1} SR / SPL" for k in indices) + " |",
+        out += ["| method | " + " | ".join(f"goal {_goal_bin(k)} SR / SPL" for k in indices)
+                + " |",
                 "|" + "---|" * (1 + len(indices))]
         for m, curve in curves.items():
             cells = [f"{100 * curve[k][0]:.0f} / {100 * curve[k][1]:.0f} (n={curve[k][2]})"
@@ -345,7 +352,7 @@ def draw_goal_index_figure(records: Sequence[EpisodeRecord], path: Path,
         for k in range(last + 1):
             x = x0 + (x1 - x0) * (k / last if last else 0.5)
             draw.line((x, y1, x, y1 + 4), fill="black")
-            draw.text((x - 3, y1 + 8), f"{k + 1}", fill="black")
+            draw.text((x - 3, y1 + 8), _goal_bin(k), fill="black")
         draw.text((x0 + panel_w // 2 - 30, height - 20), "goal index", fill="black")
         for n, curve in enumerate(curves.values()):
             colour = PALETTE[n % len(PALETTE)]
