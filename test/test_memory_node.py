@@ -91,7 +91,7 @@ def test_insert_query_remove_and_restart(
     assert "lexicon" in found.synonym_sources and "couch" in found.terms
     assert not probe.call(query, QueryMemory.Request(goal="cupboard")).entries
     refused = probe.call(query, QueryMemory.Request(goal="   "))
-    assert not refused.success and "empty" in refused.message
+    assert not refused.success and "nothing to search for" in refused.message
     log = processes.log_text("memory")
     assert "dropped input" in log
 

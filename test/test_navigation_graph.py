@@ -76,7 +76,9 @@ def test_two_goals_memory_refusals_and_identity(
 def test_bad_goals_busy_and_cancel(mission: MissionClient, processes: Processes) -> None:
     mission.start_group(WORLD_SEED, 0, 60.0)
     for bad, reason in (("", "empty"), ("   ", "empty"), ("x" * 5000, "long"),
-                        ("bad\x07goal", "printable"), ("wall", "junk")):
+                        ("bad\x07goal", "printable"), ("wall", "junk"),
+                        ("please find the", "nothing to search for"),
+                        ("please find the wall", "junk")):
         answer = mission.call(mission.request, RequestGoal.Request(goal=bad))
         assert not answer.accepted and reason in answer.reason, (bad[:20], answer.reason)
     first = mission.call(mission.request, RequestGoal.Request(goal="bathtub"))

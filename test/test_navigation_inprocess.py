@@ -124,3 +124,19 @@ def test_stop_position_is_judged_by_ground_truth() -> None:
         pose = system.sim.pose
     assert r.success == is_success(WORLD, "sofa", 0, pose.x, pose.y)
     assert r.success
+
+
+def test_a_wording_and_its_category_give_the_same_run() -> None:
+    """"the couch, please" resolves once to "sofa": query, o_s and verification all see the
+    canonical goal, so the run is the one of the category name, step for step."""
+    runs = []
+    for goal in ("sofa", "the couch, please"):
+        with InProcessSystem(WORLD, SystemConfig(sim=SIM, agent=AgentConfig(max_steps=80)),
+                             seed=3) as system:
+            runs.append(system.run_episode(goal, "g", KITCHEN))
+    a, b = runs
+    assert a.actions == b.actions and a.trajectory == b.trajectory
+    assert a.outcome.stopped and b.outcome.stopped
+    with pytest.raises(ValueError, match="nothing to search for"):
+        with InProcessSystem(WORLD, CFG, seed=3) as system:
+            system.run_episode("please find the", "g", KITCHEN)

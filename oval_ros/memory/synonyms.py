@@ -70,12 +70,14 @@ class SynonymLayer(Protocol):
 
 @dataclass(frozen=True)
 class SynonymResult:
-    """Normalised goal, its synonyms, the layers that answered and the skipped ones."""
+    """Normalised goal, its synonyms, the layers that answered and the skipped ones;
+    ``sources``: synonym -> the layer that supplied it first."""
 
     goal: str
     synonyms: tuple[str, ...]
     layers: tuple[str, ...]
     skipped: dict[str, str] = field(default_factory=dict)
+    sources: dict[str, str] = field(default_factory=dict)
 
 
 class LexiconLayer:
@@ -104,6 +106,11 @@ class LexiconLayer:
     def knows(self, goal: str) -> bool:
         """Whether the normalised goal is in some group."""
         return goal in self._group_of
+
+    def group(self, goal: str) -> tuple[str, ...]:
+        """The goal's whole group, canonical term first (empty when not listed)."""
+        index = self._group_of.get(goal)
+        return () if index is None else self.groups[index]
 
     def synonyms(self, goal: str) -> list[str]:
         """The other terms of the goal's group (empty when the goal is not listed)."""
@@ -263,14 +270,16 @@ class SynonymProvider:
         found: list[str] = []
         answered: list[str] = []
         skipped: dict[str, str] = {}
+        sources: dict[str, str] = {}
 
-        def take(terms: list[str]) -> None:
+        def take(terms: list[str], layer: str) -> None:
             for t in (normalise_label(s) for s in terms):
                 if t and t != norm and t not in found:
                     found.append(t)
+                    sources[t] = layer
 
         if self.lexicon.knows(norm):
-            take(self.lexicon.synonyms(norm))
+            take(self.lexicon.synonyms(norm), self.lexicon.name)
             answered.append(self.lexicon.name)
         else:
             skipped[self.lexicon.name] = "goal not in lexicon"
@@ -280,9 +289,9 @@ class SynonymProvider:
                 skipped[layer.name] = "lexicon answered"
                 continue
             try:
-                take(layer.synonyms(norm))
+                take(layer.synonyms(norm), layer.name)
             except LayerUnavailableError as exc:
                 skipped[layer.name] = str(exc)
                 continue
             answered.append(layer.name)
-        return SynonymResult(norm, tuple(found), tuple(answered), skipped)
+        return SynonymResult(norm, tuple(found), tuple(answered), skipped, sources)

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from oval_ros.actions import Action
+from oval_ros.goals.resolution import GoalResolver
 from oval_ros.mapping.frontiers import FrontierConfig
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.scoring import CooccurrenceTable
@@ -118,7 +119,8 @@ class InProcessSystem:
         start: tuple[float, float, float] | None = None,
         floor: int = 0,
     ) -> EpisodeResult:
-        """Search for ``goal`` (a category name, also the open-vocabulary query). A new
+        """Search for ``goal`` (typed text, resolved once by :class:`GoalResolver`; the
+        evaluator judges success against it as a category name). A new
         ``group`` (or reset_between_goals) starts from scratch; ``start`` (x, y, yaw) is
         required then, otherwise the robot goes on from where the last goal ended."""
         fresh = self.lifelong.begin_goal(group)
@@ -135,7 +137,10 @@ class InProcessSystem:
                           seed=episode_seed(self.seed, self.episodes), table=self.table,
                           endpoint=self.endpoint)
         self.episodes += 1
-        run = AgentRun(agent, goal, self.synonyms.expand(goal).synonyms)
+        resolved = GoalResolver(self.synonyms).resolve(goal)
+        if not resolved.goal:
+            raise ValueError(f"goal {goal!r}: {resolved.describe()}")
+        run = AgentRun(agent, resolved.goal, resolved.synonyms)
         trajectory = [(start[0], start[1])]
         actions: list[Action] = []
         action = run.start(self._sense(collided=False))

@@ -23,6 +23,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros import qos
+from oval_ros.goals.resolution import GoalResolver
 from oval_ros.memory.descriptors import DescriptorConfig
 from oval_ros.memory.entry import EntryConfig, EvidenceConfig
 from oval_ros.memory.features import FeatureConfig
@@ -121,7 +122,7 @@ class MemoryNode(Node):
         db_path.parent.mkdir(parents=True, exist_ok=True)
         scene = declare(self, "scene_key", "default", "scene/floor group loaded at start-up")
         self.store = MemoryStore(config, db_path, scene)
-        self.synonyms = SynonymProvider(extra_layers=self._synonym_layers())
+        self.resolver = GoalResolver(SynonymProvider(extra_layers=self._synonym_layers()))
         self._map_frame = declare(self, "map_frame", "map", "frame of entry positions")
         sensor_qos = qos.sensor_subscription(declare(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
@@ -231,25 +232,31 @@ class MemoryNode(Node):
     def _on_query(
         self, request: QueryMemory.Request, response: QueryMemory.Response
     ) -> QueryMemory.Response:
-        expansion = self.synonyms.expand(request.goal)
-        synonyms = [*expansion.synonyms, *request.synonyms]
+        resolved = self.resolver.resolve(request.goal)
+        if not resolved.goal:
+            response.success = False
+            response.message = f"refused: {resolved.describe()}"
+            return response
+        synonyms = [*resolved.synonyms, *request.synonyms]
         position = (
             (request.position.x, request.position.y, request.position.z)
             if request.use_position else None
         )
-        result = self.store.query(request.goal, synonyms, position)
+        result = self.store.query(resolved.goal, synonyms, position)
         if not result.terms:
             response.success = False
             response.message = f"refused: {result.rejected or 'empty goal'}"
             return response
         response.success = True
         response.terms = list(result.terms)
-        response.synonym_sources = [*expansion.layers, *(
-            f"{layer} skipped: {why}" for layer, why in expansion.skipped.items())]
+        layers = list(dict.fromkeys(resolved.sources.values()))
+        response.synonym_sources = [*layers, *(
+            f"{layer} skipped: {why}" for layer, why in resolved.skipped.items())]
         if request.synonyms:
             response.synonym_sources.append("request")
         response.entries = [entry_to_msg(e, self._bins) for e in result.entries]
-        response.message = f"{len(result.entries)} entries for {len(result.terms)} terms"
+        response.message = (f"{resolved.describe()}; {len(result.entries)} entries for "
+                            f"{len(result.terms)} terms")
         return response
 
     def _on_remove(

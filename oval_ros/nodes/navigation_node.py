@@ -33,11 +33,13 @@ from visualization_msgs.msg import Marker, MarkerArray
 from oval_ros import qos
 from oval_ros.actions import Action
 from oval_ros.geometry import CameraIntrinsics
+from oval_ros.goals.parsing import parse_goal
 from oval_ros.mapping.obstacle_map import ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
 from oval_ros.memory.entry import EvidenceConfig
-from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
+from oval_ros.memory.preprocess import LabelCheck, LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import QueryConfig
+from oval_ros.memory.synonyms import LexiconLayer
 from oval_ros.navigation.agent import (
     AgentConfig,
     AgentRun,
@@ -100,6 +102,7 @@ class NavigationNode(Node):
         self.lifelong = LifelongState()
         self.table = CooccurrenceTable.load()
         self._labels = LabelPreprocessor(LabelConfig(max_length=self._max_goal_length))
+        self._lexicon = LexiconLayer()
         self._goal: _Goal | None = None
         self._goals_started = 0
         # Newest stamp (ns) of each input, detections and camera poses by stamp.
@@ -273,6 +276,11 @@ class NavigationNode(Node):
         self, request: RequestGoal.Request, response: RequestGoal.Response
     ) -> RequestGoal.Response:
         check = self._labels.check(request.goal)
+        if check.label is not None:  # what is left to search for once parsed
+            head = parse_goal(request.goal, self._lexicon.knows).head
+            check = self._labels.check(head) if head else LabelCheck(
+                None, "label_empty", "nothing to search for once articles and requests "
+                "are stripped")
         with self._lock:
             if self._goal is not None:
                 response.accepted = False
@@ -346,7 +354,11 @@ class NavigationNode(Node):
             if not result.success:
                 self._finish(goal, "error", f"memory refused the goal: {result.message}")
                 return
-            self._start_run(goal, list(result.terms[1:]))
+            self.get_logger().info(f"goal {goal.goal_id}: {result.message}")
+            if "unknown to every layer" in result.message:
+                self.get_logger().warn(f"goal {goal.goal_id} {goal.text!r} is unknown to "
+                                       "every synonym layer: searching for it as typed")
+            self._start_run(goal, result.terms[0], list(result.terms[1:]))
             return
         if not result.success:
             self._finish(goal, "error", f"sim/step refused: {result.message}")
@@ -355,12 +367,12 @@ class NavigationNode(Node):
         goal.want_stamp = stamp_to_ns(result.stamp)
         goal.deadline = self._now() + self._sync_timeout
 
-    def _start_run(self, goal: _Goal, synonyms: list[str]) -> None:
+    def _start_run(self, goal: _Goal, resolved: str, synonyms: list[str]) -> None:
         agent = OvalAgent(self._agent_config, self.view, self.lifelong,
                           seed=episode_seed(self._seed, self._goals_started), table=self.table)
         self._goals_started += 1
         goal.agent = agent
-        goal.run = AgentRun(agent, goal.text, synonyms)
+        goal.run = AgentRun(agent, resolved, synonyms)
         # The first percept: the frame the memory reflects (or a newer complete one), once
         # map and frontiers have it too. With no frame at all (this node started after the
         # last one), a STOP, a no-op for the robot, makes the simulator publish a fresh one.
