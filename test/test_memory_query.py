@@ -164,3 +164,19 @@ def test_rank_by_share_step_then_confidence() -> None:
     assert [e.id for e in rank_entries([a, b], shares)] == [2, 1]  # share steps 0.4 < 0.8
     shares = {1: 0.85, 2: 0.95}
     assert [e.id for e in rank_entries([a, b], shares)] == [1, 2]  # one step: C decides
+
+
+def test_modifiers_rank_matching_entries_first_and_exclude_none() -> None:
+    """"kitchen kettle": a label holding "kitchen" ranks first within a share step, and a
+    plain "kettle" is still a candidate."""
+    pre = LabelPreprocessor()
+    plain = make(1, "kettle", 0.9)
+    kitchen = make(2, "kitchen kettle", 0.2, labels={"kitchen kettle": 1.0, "kettle": 2.0})
+    entries = {1: plain, 2: kitchen}
+    index = LabelIndex()
+    for e in entries.values():
+        index.add_entry(e)
+    result = query("kettle", [], index, entries, pre, preferences=("kitchen",))
+    assert [e.id for e in result.entries] == [2, 1] and result.preferred == {2}
+    assert [e.id for e in query("kettle", [], index, entries, pre).entries] == [1, 2]
+    assert query("kettle", [], index, entries, pre, preferences=("", "red")).preferred == set()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -41,8 +42,10 @@ class ScriptedView:
     def frontiers(self, robot_xy: tuple[float, float]) -> list[Frontier]:
         return []
 
-    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
-        return [c for c in self.entries.values() if any(t in c.label for t in terms)]
+    def candidates(self, terms: Sequence[str], preferences: Sequence[str] = ()
+                   ) -> list[Candidate]:
+        return [dataclasses.replace(c, preferred=any(p in c.label.split() for p in preferences))
+                for c in self.entries.values() if any(t in c.label for t in terms)]
 
     def remembered_objects(self) -> list[RememberedObject]:
         return [(c.xy, c.label) for c in self.entries.values()]
@@ -141,3 +144,15 @@ def test_higher_confidence_wins_then_the_shorter_path() -> None:
           {"see": [Detection("cup", 0.9, (40, 40, 60, 60))]})
     assert run.outcome is not None and run.outcome.final_target is not None
     assert run.outcome.final_target.entry_id == 3
+
+
+def test_a_goal_modifier_picks_the_candidate_that_holds_it_before_confidence() -> None:
+    plain = Candidate(1, "kettle", (2.0, 0.0, 0.8), 0.9)
+    kitchen = Candidate(2, "kitchen kettle", (-2.0, 0.0, 0.8), 0.3)
+    for preferences, first in (((), 1), (("kitchen",), 2)):
+        view = ScriptedView(free_room(), [plain, kitchen])
+        agent = OvalAgent(AgentConfig(max_steps=20), view, LifelongState(), seed=0)
+        run = AgentRun(agent, "kettle", [], preferences)
+        drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": []})
+        target = agent.progress()[1]
+        assert target is not None and target.entry_id == first, preferences

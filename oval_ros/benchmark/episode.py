@@ -150,8 +150,8 @@ class BenchSystem(InProcessSystem):
     def _wrap_candidates(self) -> None:
         original = self.view.candidates
 
-        def judged(terms: Sequence[str]) -> list[Candidate]:
-            out = original(terms)
+        def judged(terms: Sequence[str], preferences: Sequence[str] = ()) -> list[Candidate]:
+            out = original(terms, preferences)
             new = [EntryView(c.id, c.label, c.position) for c in out if c.id not in self.returned]
             if new:
                 objects = self.floor_objects()

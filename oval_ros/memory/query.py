@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 from oval_ros.memory.entry import MemoryEntry
 from oval_ros.memory.kmp import names_head, prefix_function
-from oval_ros.memory.preprocess import LabelPreprocessor
+from oval_ros.memory.preprocess import LabelPreprocessor, normalise_label
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,7 @@ class QueryResult:
     terms: tuple[str, ...]
     rejected: dict[str, str] = field(default_factory=dict)
     shares: dict[int, float] = field(default_factory=dict)
+    preferred: frozenset[int] = frozenset()
 
 
 @dataclass
@@ -135,20 +136,35 @@ def rank_entries(
     shares: Mapping[int, float] | None = None,
     position: Sequence[float] | None = None,
     config: QueryConfig | None = None,
+    preferred: frozenset[int] = frozenset(),
 ) -> list[MemoryEntry]:
-    """Largest share first (in ``share_step`` steps), then highest confidence, then nearest
-    to ``position`` (its first 2 or 3 axes), then id."""
+    """Largest share first (in ``share_step`` steps), then the ``preferred`` ones (their
+    labels hold a goal modifier), then highest confidence, then nearest to ``position``
+    (its first 2 or 3 axes), then id."""
     step = (config or QueryConfig()).share_step
     got = shares or {}
     if position is None:
         return sorted(entries, key=lambda e: (
-            -share_step_of(got.get(e.id, 1.0), step), -e.confidence, e.id))
+            -share_step_of(got.get(e.id, 1.0), step), e.id not in preferred,
+            -e.confidence, e.id))
     target = [float(c) for c in position]
     n = len(target)
     # tolist() then math.dist: about 3x faster than numpy element access per entry.
     return sorted(entries, key=lambda e: (
-        -share_step_of(got.get(e.id, 1.0), step), -e.confidence,
+        -share_step_of(got.get(e.id, 1.0), step), e.id not in preferred, -e.confidence,
         math.dist(target, e.position.tolist()[:n]), e.id))
+
+
+def preferred_ids(entries: Iterable[MemoryEntry], preferences: Sequence[str]
+                  ) -> frozenset[int]:
+    """Ids of entries with a label holding a preference as a whole word ("green" in
+    "green cup", "kitchen" in "kitchen kettle"; normalised like labels, not junk-filtered:
+    a room word is a fine modifier): they rank higher, no entry is excluded."""
+    words = {w for p in preferences for w in normalise_label(p).split()}
+    if not words:
+        return frozenset()
+    return frozenset(e.id for e in entries
+                     if any(words & set(label.split()) for label in e.labels))
 
 
 def query(
@@ -159,9 +175,11 @@ def query(
     preprocessor: LabelPreprocessor,
     position: Sequence[float] | None = None,
     config: QueryConfig | None = None,
+    preferences: Sequence[str] = (),
 ) -> QueryResult:
     """Entries with at least ``min_share`` of their evidence on labels that have G or any
-    of Ḡ as their head, ranked by :func:`rank_entries`."""
+    of Ḡ as their head, ranked by :func:`rank_entries` (``preferences``: the goal's
+    modifiers)."""
     cfg = config or QueryConfig()
     terms, rejected = query_terms(goal, synonyms, preprocessor)
     names: set[str] = set()
@@ -184,4 +202,6 @@ def query(
         if share >= floor:
             hits.append(entry)
             kept[i] = share
-    return QueryResult(rank_entries(hits, kept, position, cfg), terms, rejected, kept)
+    preferred = preferred_ids(hits, preferences)
+    return QueryResult(rank_entries(hits, kept, position, cfg, preferred), terms, rejected,
+                       kept, preferred)

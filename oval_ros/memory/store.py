@@ -233,11 +233,13 @@ class MemoryStore:
         return discounted
 
     def query(
-        self, goal: str, synonyms: Iterable[str] = (), position: Sequence[float] | None = None
+        self, goal: str, synonyms: Iterable[str] = (), position: Sequence[float] | None = None,
+        preferences: Sequence[str] = (),
     ) -> QueryResult:
-        """Entries whose evidence mostly names the goal or a synonym, best first."""
+        """Entries whose evidence mostly names the goal or a synonym, best first (those whose
+        labels hold a ``preferences`` word first within a share step)."""
         return query(goal, synonyms, self._index, self._entries, self.preprocessor, position,
-                     self.config.query)
+                     self.config.query, preferences)
 
     def _add(self, entry: MemoryEntry) -> None:
         self._entries[entry.id] = entry

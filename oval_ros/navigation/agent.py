@@ -136,9 +136,11 @@ class OvalAgent:
         self._plan_cache: tuple[ObstacleMap, tuple[int, int], ObstacleMap] | None = None
 
     # --- Algorithm 1 ----------------------------------------------------------------------
-    def run(self, goal: str, synonyms: Sequence[str], percept: Percept
-            ) -> Generator[Action, Percept, EpisodeOutcome]:
-        """The episode for one goal (see the module docstring for the protocol)."""
+    def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
+            preferences: Sequence[str] = ()) -> Generator[Action, Percept, EpisodeOutcome]:
+        """The episode for one goal (see the module docstring for the protocol);
+        ``preferences``: the goal's modifiers, which rank candidates before C."""
+        self._preferences = tuple(preferences)
         self._begin(goal, synonyms, percept)
         try:
             yield from self._look_around()
@@ -232,7 +234,7 @@ class OvalAgent:
         """Memory hits for the goal minus tried ids and spots that failed verification."""
         r2 = self.config.failed_spot_radius ** 2
         return [
-            c for c in self.view.candidates(self._terms)
+            c for c in self.view.candidates(self._terms, self._preferences)
             if (c.id, self._terms[0]) not in self.lifelong.tried_candidates
             and all((c.xy[0] - f[0]) ** 2 + (c.xy[1] - f[1]) ** 2 > r2
                     for f in self._failed_spots)
@@ -240,7 +242,8 @@ class OvalAgent:
 
     def _select_candidate(self) -> tuple[Candidate, float] | None:
         """The untried candidate whose evidence most names the goal (in the memory query's
-        share steps), then with the highest confidence, then the shortest path to its goal
+        share steps), then one whose label holds a goal modifier, then with the highest
+        confidence, then the shortest path to its goal
         region, and the region radius to plan for; unreachable candidates wait (exploration
         may open a way to them).
 
@@ -257,7 +260,7 @@ class OvalAgent:
             return None
         outer = self.config.goal_radius
         inner = max(outer - self.config.follower.goal_tolerance, omap.resolution)
-        best: tuple[float, float, float, int] | None = None
+        best: tuple[float, bool, float, float, int] | None = None
         chosen = None
         for c in candidates:
             for radius in (inner, outer):
@@ -265,7 +268,7 @@ class OvalAgent:
                 d = float(f.dist[region].min()) if region.any() else math.inf
                 if math.isfinite(d):
                     break
-            key = (-c.share, -c.confidence, d, c.id)
+            key = (-c.share, not c.preferred, -c.confidence, d, c.id)
             if math.isfinite(d) and (best is None or key < best):
                 best, chosen = key, (c, radius)
         return chosen
@@ -328,7 +331,7 @@ class OvalAgent:
             views.append(View(p.detections, p.image_width, p.image_height))
             if p.rgb is not None:
                 images.append(p.rgb)
-        now = {c.id: c for c in self.view.candidates(self._terms)}
+        now = {c.id: c for c in self.view.candidates(self._terms, self._preferences)}
         confidence = now[candidate.id].confidence if candidate.id in now else candidate.confidence
         result = verify(views, self._goal, self._synonyms, confidence, cfg, self.endpoint, images)
         self.verifications.append(result)
@@ -374,7 +377,8 @@ class OvalAgent:
         self._trajectory: list[tuple[float, float]] = []
         self.verifications = []
         self._observe(percept)
-        self._in_memory_at_start = {c.id for c in self.view.candidates(self._terms)}
+        self._in_memory_at_start = {
+            c.id for c in self.view.candidates(self._terms, self._preferences)}
 
     def _spend_step(self) -> None:
         if self._steps >= self.config.max_steps:
@@ -420,10 +424,12 @@ def episode_seed(seed: int, goal_index: int) -> int:
 class AgentRun:
     """One goal's episode as ``start(percept)`` then ``step(percept)`` calls."""
 
-    def __init__(self, agent: OvalAgent, goal: str, synonyms: Sequence[str]) -> None:
+    def __init__(self, agent: OvalAgent, goal: str, synonyms: Sequence[str],
+                 preferences: Sequence[str] = ()) -> None:
         self.agent = agent
         self.goal = goal
         self.synonyms = list(synonyms)
+        self.preferences = tuple(preferences)
         self.outcome: EpisodeOutcome | None = None
         self._gen: Generator[Action, Percept, EpisodeOutcome] | None = None
         self._last: Percept | None = None
@@ -437,7 +443,7 @@ class AgentRun:
         """The first action for the percept at the start pose (None: over at once)."""
         if self._gen is not None:
             raise RuntimeError("AgentRun.start() called twice")
-        self._gen = self.agent.run(self.goal, self.synonyms, percept)
+        self._gen = self.agent.run(self.goal, self.synonyms, percept, self.preferences)
         self._last = percept
         return self._advance(None)
 

@@ -140,7 +140,7 @@ class InProcessSystem:
         resolved = GoalResolver(self.synonyms).resolve(goal)
         if not resolved.goal:
             raise ValueError(f"goal {goal!r}: {resolved.describe()}")
-        run = AgentRun(agent, resolved.goal, resolved.synonyms)
+        run = AgentRun(agent, resolved.goal, resolved.synonyms, resolved.modifiers)
         trajectory = [(start[0], start[1])]
         actions: list[Action] = []
         action = run.start(self._sense(collided=False))

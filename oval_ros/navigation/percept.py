@@ -45,6 +45,7 @@ class Candidate:
     position: tuple[float, float, float]
     confidence: float
     share: float = 1.0
+    preferred: bool = False  # a label holds one of the goal's modifiers ("green")
 
     @property
     def xy(self) -> tuple[float, float]:

@@ -42,8 +42,10 @@ class WorldView(Protocol):
         """Current frontier waypoints reachable from ``robot_xy``."""
         ...
 
-    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
-        """Entries whose label holds a term (goal first, then synonyms) as its head noun phrase."""
+    def candidates(self, terms: Sequence[str], preferences: Sequence[str] = ()
+                   ) -> list[Candidate]:
+        """Entries whose label evidence names a term (goal first, then synonyms) as its head
+        noun phrase; ``preferences``: the goal's modifiers (they mark candidates)."""
         ...
 
     def remembered_objects(self) -> list[RememberedObject]:
@@ -69,7 +71,8 @@ def candidates_of(result: QueryResult, config: QueryConfig) -> list[Candidate]:
         p = e.position
         out.append(Candidate(e.id, e.label, (float(p[0]), float(p[1]), float(p[2])),
                              float(e.confidence),
-                             share_step_of(result.shares.get(e.id, 1.0), config.share_step)))
+                             share_step_of(result.shares.get(e.id, 1.0), config.share_step),
+                             e.id in result.preferred))
     return out
 
 
@@ -104,11 +107,13 @@ class InProcessWorldView:
             self._frontier_cache = (key[0], key[1], found)
         return list(self._frontier_cache[2])
 
-    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
+    def candidates(self, terms: Sequence[str], preferences: Sequence[str] = ()
+                   ) -> list[Candidate]:
         """The memory's word-boundary query for the goal (first term) and its synonyms."""
         if not terms:
             return []
-        return candidates_of(self.memory.query(terms[0], terms[1:]), self.memory.config.query)
+        result = self.memory.query(terms[0], terms[1:], preferences=preferences)
+        return candidates_of(result, self.memory.config.query)
 
     def remembered_objects(self) -> list[RememberedObject]:
         """((x, y), top label) of every labelled entry, by id."""
@@ -183,12 +188,13 @@ class MirrorWorldView:
         """The mapping node's frontiers of the latest frame (extracted at this pose)."""
         return list(self._frontiers)
 
-    def candidates(self, terms: Sequence[str]) -> list[Candidate]:
+    def candidates(self, terms: Sequence[str], preferences: Sequence[str] = ()
+                   ) -> list[Candidate]:
         """The memory core's query over the mirror."""
         if not terms:
             return []
         result = query(terms[0], terms[1:], self._index, self._entries, self._preprocessor,
-                       config=self.query_config)
+                       config=self.query_config, preferences=preferences)
         return candidates_of(result, self.query_config)
 
     def remembered_objects(self) -> list[RememberedObject]:

@@ -242,7 +242,7 @@ class MemoryNode(Node):
             (request.position.x, request.position.y, request.position.z)
             if request.use_position else None
         )
-        result = self.store.query(resolved.goal, synonyms, position)
+        result = self.store.query(resolved.goal, synonyms, position, resolved.modifiers)
         if not result.terms:
             response.success = False
             response.message = f"refused: {result.rejected or 'empty goal'}"

@@ -372,7 +372,8 @@ class NavigationNode(Node):
                           seed=episode_seed(self._seed, self._goals_started), table=self.table)
         self._goals_started += 1
         goal.agent = agent
-        goal.run = AgentRun(agent, resolved, synonyms)
+        modifiers = parse_goal(goal.text, self._lexicon.knows).modifiers
+        goal.run = AgentRun(agent, resolved, synonyms, modifiers)
         # The first percept: the frame the memory reflects (or a newer complete one), once
         # map and frontiers have it too. With no frame at all (this node started after the
         # last one), a STOP, a no-op for the robot, makes the simulator publish a fresh one.
