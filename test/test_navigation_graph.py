@@ -87,6 +87,9 @@ def test_bad_goals_busy_and_cancel(mission: MissionClient, processes: Processes)
     assert not busy.accepted and "busy" in busy.reason
     mission.wait(lambda: bool(mission.status) and mission.status[-1].goal_id == first.goal_id
                  and mission.status[-1].steps > 2, 60.0, "the goal to run")
+    understood = mission.status[-1]  # "bathtub" as the memory node resolved it
+    assert understood.terms[0] == "bathtub" and "tub" in understood.terms
+    assert understood.goal_known and "lexicon" in understood.term_sources
     from std_srvs.srv import Trigger
 
     assert mission.call(mission.cancel, Trigger.Request()).success

@@ -22,3 +22,9 @@ bool memory_used
 # "", "stopped", "cancelled", "step_budget_exhausted", "no_candidates"; set with STATE_DONE.
 string outcome
 string message
+# What the goal was understood as, once the memory node resolved it: the resolved goal first,
+# then its synonyms; the layers that supplied them (e.g. "lexicon", "parsed", "wordnet");
+# goal_known is false when no layer knew the goal (searched for as typed, open vocabulary).
+string[] terms
+string[] term_sources
+bool goal_known

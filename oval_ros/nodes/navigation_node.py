@@ -14,7 +14,7 @@ import math
 import threading
 import uuid
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -87,6 +87,10 @@ class _Goal:
     cancelled: bool = False
     started: bool = False
     verifications_reported: int = 0
+    # The memory node's resolution: terms (resolved goal first), their layers, known.
+    terms: list[str] = field(default_factory=list)
+    term_sources: list[str] = field(default_factory=list)
+    known: bool = False
 
 
 class NavigationNode(Node):
@@ -355,7 +359,9 @@ class NavigationNode(Node):
                 self._finish(goal, "error", f"memory refused the goal: {result.message}")
                 return
             self.get_logger().info(f"goal {goal.goal_id}: {result.message}")
-            if "unknown to every layer" in result.message:
+            goal.terms, goal.term_sources = list(result.terms), list(result.synonym_sources)
+            goal.known = "unknown to every layer" not in result.message
+            if not goal.known:
                 self.get_logger().warn(f"goal {goal.goal_id} {goal.text!r} is unknown to "
                                        "every synonym layer: searching for it as typed")
             self._start_run(goal, result.terms[0], list(result.terms[1:]))
@@ -487,6 +493,8 @@ class NavigationNode(Node):
         if goal is not None:
             msg.goal_id, msg.goal, msg.steps = goal.goal_id, goal.text, goal.steps
             msg.path_length = float(goal.path_length)
+            msg.terms, msg.term_sources = goal.terms, goal.term_sources
+            msg.goal_known = goal.known
             run = goal.run
             if run is not None and run.outcome is not None:
                 msg.candidates_tried = run.outcome.candidates_tried
