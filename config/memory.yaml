@@ -29,7 +29,7 @@
     scene_key: default            # scene/floor group loaded at start-up
     map_frame: map                # frame of entry positions
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
-    use_wordnet: false            # WordNet layer (nltk + Debian wordnet-base)
+    use_wordnet: true             # WordNet layer where installed (nltk + Debian wordnet-base)
     wordnet_dir: ""               # "" = $NLTK_DATA/corpora/wordnet
     llm_base_url: ""              # OpenAI-compatible synonyms endpoint ("" = env or off)
     llm_model: ""                 # model name ("" = env OVAL_LLM_MODEL); key only from env OVAL_LLM_API_KEY

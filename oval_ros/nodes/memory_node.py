@@ -157,7 +157,7 @@ class MemoryNode(Node):
 
     def _synonym_layers(self) -> list[SynonymLayer]:
         layers: list[SynonymLayer] = []
-        use_wordnet = declare(self, "use_wordnet", False, "add WordNet synonyms when the "
+        use_wordnet = declare(self, "use_wordnet", True, "add WordNet synonyms when the "
                               "lexicon does not know a goal (needs nltk + Debian "
                               "wordnet-base)", read_only=True)
         wn_dir = declare(self, "wordnet_dir", "", "prepared WordNet directory ('' = "
