@@ -143,16 +143,28 @@ def rank_entries(
     (its first 2 or 3 axes), then id."""
     step = (config or QueryConfig()).share_step
     got = shares or {}
+    # Confidences rarely tie, so distances are computed only inside ties: sorting by
+    # (share step, preference, −C, id) first and then re-sorting each run of equal
+    # (share step, preference, C) by (distance, id) gives the full order at a fraction of
+    # the cost of a distance per entry (the query's cost at 10 k entries).
+    items = list(entries)
+    floor = math.floor
+    keyed = sorted([(-floor(got.get(e.id, 1.0) / step + 1e-9) * step, e.id not in preferred,
+                     -e.confidence, e.id, k) for k, e in enumerate(items)])
+    out = [items[k[4]] for k in keyed]
     if position is None:
-        return sorted(entries, key=lambda e: (
-            -share_step_of(got.get(e.id, 1.0), step), e.id not in preferred,
-            -e.confidence, e.id))
+        return out
     target = [float(c) for c in position]
     n = len(target)
-    # tolist() then math.dist: about 3x faster than numpy element access per entry.
-    return sorted(entries, key=lambda e: (
-        -share_step_of(got.get(e.id, 1.0), step), e.id not in preferred, -e.confidence,
-        math.dist(target, e.position.tolist()[:n]), e.id))
+    start = 0
+    for end in range(1, len(keyed) + 1):
+        if end == len(keyed) or keyed[end][:3] != keyed[start][:3]:
+            if end - start > 1:
+                # tolist() then math.dist: about 3x faster than numpy element access.
+                out[start:end] = sorted(out[start:end], key=lambda e: (
+                    math.dist(target, e.position.tolist()[:n]), e.id))
+            start = end
+    return out
 
 
 def preferred_ids(entries: Iterable[MemoryEntry], preferences: Sequence[str]
