@@ -13,9 +13,10 @@
     association: instance         # instance (ours: position, size, scene; any label) or paper
     gate_min: 0.15                # association gate gate_min + gate_factor * size (m)
     gate_factor: 0.5
-    max_size_ratio: 3.0           # sizes further apart: different objects
-    scene_min: 0.3                # Sim(H) below this: different objects (walls)
+    max_size_ratio: 4.0           # sizes further apart: different objects
+    scene_min: 0.1                # best Sim(H) over the entry's views below this: other objects
     band_factor: 2.0              # feature matching within this many gates
+    occlusion_margin: 0.1         # surface in front of X by this + extent/2: another object (m)
     evidence_min_weight: 0.05     # label evidence per view = score * max(C, this)
     rejection_factor: 0.0         # failed verification multiplies the goal's evidence by this
     min_share: 0.3                # candidate when this share of the evidence names the goal

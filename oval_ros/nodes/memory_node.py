@@ -46,6 +46,8 @@ from oval_ros.ros_convert import (
 from oval_ros.sync import StampSynchronizer
 
 STREAMS = ("detections", "rgb", "depth", "info", "pose")
+# The core's defaults are the parameters' defaults: ROS and in-process runs agree.
+ASSOCIATION, EVIDENCE, QUERY = AssociationConfig(), EvidenceConfig(), QueryConfig()
 
 
 def default_db_path() -> Path:
@@ -81,29 +83,34 @@ class MemoryNode(Node):
                               10000)),
             association=AssociationConfig(
                 mode=AssociationMode(declare(
-                    self, "association", "instance", "instance: by position, size and scene "
-                    "whatever the label (ours); paper: S_m among same-label entries")),
-                gate_min=declare(self, "gate_min", 0.15, "association gate at zero size (m)",
-                                 0.0, 5.0),
-                gate_factor=declare(self, "gate_factor", 0.5, "gate growth per metre of "
-                                    "object size", 0.0, 5.0),
-                max_size_ratio=declare(self, "max_size_ratio", 3.0, "larger sizes ratio: "
-                                       "different objects", 1.0, 100.0),
-                scene_min=declare(self, "scene_min", 0.3, "scene similarity Sim(H) below "
-                                  "this: different objects", 0.0, 1.0),
-                band_factor=declare(self, "band_factor", 2.0, "feature matching within this "
-                                    "many gates", 1.0, 10.0)),
+                    self, "association", ASSOCIATION.mode.value, "instance: by position, "
+                    "size, scene and occlusion whatever the label (ours); paper: S_m among "
+                    "same-label entries")),
+                gate_min=declare(self, "gate_min", ASSOCIATION.gate_min, "association gate "
+                                 "at zero size (m)", 0.0, 5.0),
+                gate_factor=declare(self, "gate_factor", ASSOCIATION.gate_factor, "gate growth "
+                                    "per metre of object size", 0.0, 5.0),
+                max_size_ratio=declare(self, "max_size_ratio", ASSOCIATION.max_size_ratio,
+                                       "larger sizes ratio: different objects", 1.0, 100.0),
+                scene_min=declare(self, "scene_min", ASSOCIATION.scene_min, "best scene "
+                                  "similarity Sim(H) below this: different objects", 0.0, 1.0),
+                band_factor=declare(self, "band_factor", ASSOCIATION.band_factor, "feature "
+                                    "matching within this many gates", 1.0, 10.0),
+                occlusion_margin=declare(self, "occlusion_margin",
+                                         ASSOCIATION.occlusion_margin, "a surface this much "
+                                         "(plus half the extent) in front of an entry: "
+                                         "another object (m)", 0.0, 10.0)),
             evidence=EvidenceConfig(
-                min_weight=declare(self, "evidence_min_weight", 0.05, "evidence weight = "
-                                   "score * max(C, this)", 0.0, 1.0),
-                rejection_factor=declare(self, "rejection_factor", 0.0, "a failed "
-                                         "verification multiplies the goal's evidence by "
-                                         "this", 0.0, 1.0)),
+                min_weight=declare(self, "evidence_min_weight", EVIDENCE.min_weight,
+                                   "evidence weight = score * max(C, this)", 0.0, 1.0),
+                rejection_factor=declare(self, "rejection_factor", EVIDENCE.rejection_factor,
+                                         "a failed verification multiplies the goal's "
+                                         "evidence by this", 0.0, 1.0)),
             query=QueryConfig(
-                min_share=declare(self, "min_share", 0.3, "candidate when this share of "
-                                  "the evidence names the goal", 0.0, 1.0),
-                share_step=declare(self, "share_step", 0.2, "shares rank in steps of this",
-                                   0.01, 1.0)),
+                min_share=declare(self, "min_share", QUERY.min_share, "candidate when this "
+                                  "share of the evidence names the goal", 0.0, 1.0),
+                share_step=declare(self, "share_step", QUERY.share_step, "shares rank in steps "
+                                   "of this", 0.01, 1.0)),
             entry=EntryConfig(
                 buffer_size=declare(self, "buffer_size", 5, "image crops kept per entry (N)",
                                     1, 100),

@@ -170,13 +170,15 @@ class NavigationNode(Node):
         self._map_config = ObstacleMapConfig(resolution=resolution, robot_radius=radius)
         # The mirror answers the agent's memory queries: the same rule as the memory node.
         self._query_config = QueryConfig(
-            min_share=declare(d, "min_share", 0.3, "candidate when this share of an entry's "
-                              "evidence names the goal (as the memory node's)", 0.0, 1.0),
-            share_step=declare(d, "share_step", 0.2, "candidates rank by share in these "
-                               "steps, then C (as the memory node's)", 0.01, 1.0))
+            min_share=declare(d, "min_share", QueryConfig.min_share, "candidate when this "
+                              "share of an entry's evidence names the goal (as the memory "
+                              "node's)", 0.0, 1.0),
+            share_step=declare(d, "share_step", QueryConfig.share_step, "candidates rank by "
+                               "share in these steps, then C (as the memory node's)", 0.01,
+                               1.0))
         self._evidence = EvidenceConfig(rejection_factor=declare(
-            d, "rejection_factor", 0.0, "a failed verification multiplies the goal's "
-            "evidence by this (as the memory node's)", 0.0, 1.0))
+            d, "rejection_factor", EvidenceConfig.rejection_factor, "a failed verification "
+            "multiplies the goal's evidence by this (as the memory node's)", 0.0, 1.0))
         scoring = ScoringConfig(
             a_d=declare(d, "a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
             a_s=declare(d, "a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
