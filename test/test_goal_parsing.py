@@ -80,3 +80,14 @@ def test_every_simulator_category_resolves_as_the_query_did(category: str) -> No
     resolved = GoalResolver().resolve(category)
     old = SynonymProvider().expand(category)
     assert (resolved.goal, resolved.synonyms) == (old.goal, old.synonyms)
+
+
+def test_head_search_is_bounded_for_a_very_long_text() -> None:
+    calls: list[str] = []
+
+    def known(phrase: str) -> bool:
+        calls.append(phrase)
+        return phrase == "cup"
+
+    p = parse_goal("green " * 100_000 + "cup", known)
+    assert p.head == "cup" and len(p.modifiers) == 100_000 and len(calls) <= 6

@@ -377,7 +377,7 @@ def test_five_percent_confusion_keeps_one_entry_with_the_right_top_label() -> No
     [e] = entries
     assert e.observations == 100
     assert e.label == "potted plant"
-    assert e.labels.get("vase", 0.0) / e.total_evidence() < 0.2
+    assert e.labels.get("vase", 0.0) / sum(e.labels.values()) < 0.2
 
 
 # --- f. rejection -------------------------------------------------------------------

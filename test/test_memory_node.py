@@ -92,6 +92,10 @@ def test_insert_query_remove_and_restart(
     assert not probe.call(query, QueryMemory.Request(goal="cupboard")).entries
     refused = probe.call(query, QueryMemory.Request(goal="   "))
     assert not refused.success and "nothing to search for" in refused.message
+    huge = probe.call(query, QueryMemory.Request(goal="cup " * 50_000))
+    assert not huge.success and "longer than" in huge.message
+    many = probe.call(query, QueryMemory.Request(goal="cup", synonyms=["mug"] * 1000))
+    assert not many.success and "synonyms" in many.message
     log = processes.log_text("memory")
     assert "dropped input" in log
 

@@ -13,11 +13,11 @@ Rules, applied in this order (each one tested on its own in test/test_goal_parsi
    stripped repeatedly, and "please" / "thanks" anywhere.
 4. **Determiners and possessive pronouns** ("the", "a", "an", "my", "your", "this",
    "some" ...) are dropped anywhere.
-5. **Head noun phrase**: the longest trailing run of words that ``known`` accepts (the
-   lexicon's terms); when no trailing run is known, the last word (English compounds put
-   the head last: "garden gnome" is a gnome). The words before it are **modifiers**
-   ("green", "kitchen", "small"): preferences that rank matching entries higher, never
-   requirements ("kitchen kettle" still finds a plain "kettle").
+5. **Head noun phrase**: the longest trailing run of words (at most ``MAX_HEAD_WORDS``)
+   that ``known`` accepts (the lexicon's terms); when no trailing run is known, the last
+   word (English compounds put the head last: "garden gnome" is a gnome). The words
+   before it are **modifiers** ("green", "kitchen", "small"): preferences that rank
+   matching entries higher, never requirements ("kitchen kettle" finds a plain "kettle").
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ REQUEST_PHRASES: tuple[str, ...] = (
     "looking for", "navigate to", "head to", "drive to",
 )
 FILLER_WORDS: frozenset[str] = frozenset({"please", "thanks", "thank", "you", "now"})
+MAX_HEAD_WORDS = 6
 DETERMINERS: frozenset[str] = frozenset({
     "the", "a", "an", "my", "your", "our", "his", "her", "their", "its", "this", "that",
     "these", "those", "some", "any", "one",
@@ -76,7 +77,9 @@ def parse_goal(text: str, known: Callable[[str], bool] = lambda _: False) -> Par
     words = [w for w in words if w not in DETERMINERS and w not in FILLER_WORDS]
     if not words:
         return ParsedGoal(text, (), "", ())
-    for start in range(len(words)):
+    # Lexicon terms have a few words: only the last MAX_HEAD_WORDS are tried (bounded work
+    # per goal, however long the text).
+    for start in range(max(0, len(words) - MAX_HEAD_WORDS), len(words)):
         phrase = " ".join(words[start:])
         if known(phrase):
             return ParsedGoal(text, tuple(words), phrase, tuple(words[:start]))

@@ -82,10 +82,6 @@ class MemoryEntry:
     views: list[NDArray[np.float32]] = field(default_factory=list)
     rejections: int = 0
 
-    def total_evidence(self) -> float:
-        """Σ of the label weights."""
-        return sum(self.labels.values())
-
 
 def top_label(labels: dict[str, float]) -> str:
     """The label with the most evidence (the first seen among equals); "" for none."""

@@ -126,6 +126,17 @@ def query_terms(
     return tuple(terms), rejected
 
 
+def labels_naming(goal: str, synonyms: Iterable[str], index: LabelIndex,
+                  preprocessor: LabelPreprocessor) -> set[str]:
+    """Indexed labels that have the goal or a synonym as their head (what a rejection
+    discounts and a query counts)."""
+    terms, _ = query_terms(goal, synonyms, preprocessor)
+    names: set[str] = set()
+    for term in terms:
+        names |= index.matching_labels(term)
+    return names
+
+
 def share_step_of(share: float, step: float) -> float:
     """``share`` rounded down to a multiple of ``step`` (the rank key before C)."""
     return math.floor(share / step + 1e-9) * step
@@ -148,8 +159,7 @@ def rank_entries(
     # (share step, preference, C) by (distance, id) gives the full order at a fraction of
     # the cost of a distance per entry (the query's cost at 10 k entries).
     items = list(entries)
-    floor = math.floor
-    keyed = sorted([(-floor(got.get(e.id, 1.0) / step + 1e-9) * step, e.id not in preferred,
+    keyed = sorted([(-share_step_of(got.get(e.id, 1.0), step), e.id not in preferred,
                      -e.confidence, e.id, k) for k, e in enumerate(items)])
     out = [items[k[4]] for k in keyed]
     if position is None:
@@ -194,9 +204,7 @@ def query(
     modifiers)."""
     cfg = config or QueryConfig()
     terms, rejected = query_terms(goal, synonyms, preprocessor)
-    names: set[str] = set()
-    for term in terms:
-        names |= index.matching_labels(term)
+    names = labels_naming(goal, synonyms, index, preprocessor)
     ids: set[int] = set()
     for label in names:
         ids |= index.ids_by_label[label]

@@ -70,7 +70,7 @@ from oval_ros.memory.matching import (
 )
 from oval_ros.memory.persistence import MemoryDB
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
-from oval_ros.memory.query import LabelIndex, QueryConfig, QueryResult, query, query_terms
+from oval_ros.memory.query import LabelIndex, QueryConfig, QueryResult, labels_naming, query
 from oval_ros.memory.spatial import SpatialGrid
 
 REASON_SCORE_NOT_FINITE = "score_not_finite"
@@ -221,10 +221,7 @@ class MemoryStore:
         entry = self._entries.get(entry_id)
         if entry is None:
             return None
-        terms, _ = query_terms(goal, synonyms, self.preprocessor)
-        names: set[str] = set()
-        for t in terms:
-            names |= self._index.matching_labels(t)
+        names = labels_naming(goal, synonyms, self._index, self.preprocessor)
         discounted = sorted(names & set(entry.labels))
         for label in reject_terms(entry, discounted, self.config.evidence):
             self._index.remove(entry_id, label)

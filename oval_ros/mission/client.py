@@ -32,6 +32,9 @@ from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.ros_convert import ConversionError, image_to_numpy, msg_to_occupancy, stamp_to_ns
 from sim_bridge.ground_truth import spl
 
+# Simulator instance ids are small; a larger one is a corrupt frame, not a count to size.
+MAX_INSTANCE_ID = 1_000_000
+
 
 class MissionError(RuntimeError):
     """The graph did not answer as it must (the text says what and where to look)."""
@@ -109,6 +112,8 @@ class MissionClient:
         try:
             seg = image_to_numpy(msg, ("32SC1",))
         except ConversionError:
+            return
+        if seg.size and int(seg.max()) > MAX_INSTANCE_ID:  # counts are indexed by id
             return
         self.max_pixels = seen_pixels(self.max_pixels, seg.astype(np.int32, copy=False))
         self.frame_pixels = int(seg.shape[0] * seg.shape[1])

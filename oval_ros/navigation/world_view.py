@@ -21,8 +21,8 @@ from oval_ros.memory.query import (
     LabelIndex,
     QueryConfig,
     QueryResult,
+    labels_naming,
     query,
-    query_terms,
     share_step_of,
 )
 from oval_ros.memory.store import MemoryStore
@@ -214,9 +214,6 @@ class MirrorWorldView:
 
     def _apply_rejection(self, entry: MemoryEntry, terms: Sequence[str]) -> None:
         """What :meth:`MemoryStore.reject` does to the entry, on the mirror."""
-        normalised, _ = query_terms(terms[0], terms[1:], self._preprocessor)
-        names: set[str] = set()
-        for t in normalised:
-            names |= self._index.matching_labels(t)
+        names = labels_naming(terms[0], terms[1:], self._index, self._preprocessor)
         for label in reject_terms(entry, sorted(names & set(entry.labels)), self.evidence):
             self._index.remove(entry.id, label)

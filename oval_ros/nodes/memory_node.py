@@ -46,6 +46,8 @@ from oval_ros.ros_convert import (
 from oval_ros.sync import StampSynchronizer
 
 STREAMS = ("detections", "rgb", "depth", "info", "pose")
+# More synonyms in one request are refused (bounded work per query or rejection).
+MAX_REQUEST_SYNONYMS = 64
 # The core's defaults are the parameters' defaults: ROS and in-process runs agree.
 ASSOCIATION, EVIDENCE, QUERY = AssociationConfig(), EvidenceConfig(), QueryConfig()
 
@@ -239,6 +241,13 @@ class MemoryNode(Node):
     def _on_query(
         self, request: QueryMemory.Request, response: QueryMemory.Response
     ) -> QueryMemory.Response:
+        limit = self.store.config.labels.max_length
+        if len(request.goal) > limit or len(request.synonyms) > MAX_REQUEST_SYNONYMS:
+            response.success = False
+            response.message = (f"refused: goal longer than {limit} characters or more than "
+                                f"{MAX_REQUEST_SYNONYMS} synonyms")
+            self.drops.drop("bad_query", response.message)
+            return response
         resolved = self.resolver.resolve(request.goal)
         if not resolved.goal:
             response.success = False
@@ -279,9 +288,12 @@ class MemoryNode(Node):
         self, request: RejectMemoryEntry.Request, response: RejectMemoryEntry.Response
     ) -> RejectMemoryEntry.Response:
         check = self.store.preprocessor.check(request.goal)
-        if check.label is None:
+        if check.label is None or len(request.synonyms) > MAX_REQUEST_SYNONYMS:
             response.success = False
-            response.message = f"refused goal: {check.reason} {check.detail}".strip()
+            response.message = (f"refused goal: {check.reason} {check.detail}".strip()
+                                if check.label is None else
+                                f"refused: more than {MAX_REQUEST_SYNONYMS} synonyms")
+            self.drops.drop("bad_reject", response.message)
             return response
         discounted = self.store.reject(int(request.id), request.goal, list(request.synonyms))
         response.success = discounted is not None
