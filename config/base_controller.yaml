@@ -34,3 +34,5 @@
     depth_timeout: 0.5           # older depth leaves the clearance unknown: no forward (s)
     settle_timeout: 2.0          # the base must be at rest this long after stopping (s)
     frame_timeout: 2.0           # wait for a depth frame taken after rest (s)
+    max_future_stamp: 2.0        # odom / depth further ahead of the node clock: refused (s)
+    max_backwards_stamp: 1.0     # odom further back than the newest = driver restart (s)

@@ -8,6 +8,7 @@
     obstacle_max_height: 1.5
     pixel_stride: 2                   # use every n-th pixel row and column
     robot_radius: 0.18                # inflation radius (m)
+    max_map_extent: 250.0             # largest map side; frames growing it further refused (m)
     speck_max_area: 0.1               # enclosed unexplored blobs absorbed (m^2)
     frontier_dbscan_eps: 0.15         # DBSCAN eps (m)
     frontier_dbscan_min_samples: 3  # DBSCAN min_samples

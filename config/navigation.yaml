@@ -7,6 +7,7 @@
     action_service: sim/step      # SimStep-type service executing discrete actions:
                                   # sim/step (simulator) or base_controller/execute (real base)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
+    max_future_stamp: 2.0         # inputs further ahead of the node clock are refused (s)
     map_frame: map                # frame of map and poses
     map_resolution: 0.05          # the mapping node's cell size (m)
     robot_radius: 0.18            # inflation radius for planning (m)

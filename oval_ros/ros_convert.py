@@ -1,4 +1,10 @@
-"""Message <-> numpy conversion, in one place. Raises ConversionError on malformed input."""
+"""Message <-> numpy conversion, in one place. Raises ConversionError on malformed input.
+
+What comes off the wire is checked here, so every node refuses it alike: values are finite
+where a number must be, sizes agree (data length, step, width * height), and dimensions are
+bounded (image sides, grid cells, resolutions, principal point, field of view), so that no
+core ever sizes an array or a kernel from a hostile number.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +27,7 @@ from std_msgs.msg import Header
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
 from oval_ros.mapping.frontiers import Frontier
+from oval_ros.mapping.map_io import MapLimits
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.memory.entry import MemoryEntry
 
@@ -33,6 +40,18 @@ _ENCODINGS: dict[str, tuple[type, int]] = {
     "16UC1": (np.uint16, 1),
     "32SC1": (np.int32, 1),
 }
+
+# Longest accepted image side (pixels); 16K covers any camera a robot carries.
+MAX_IMAGE_SIDE = 16384
+# Widest accepted field of view of a pinhole camera_info (deg, each axis): beyond it the
+# rays at the image border run nearly sideways and one depth pixel lands kilometres away.
+MAX_FOV_DEG = 170.0
+# Grids: cell sizes and origins as for map files; sides and cell count bounded too.
+GRID_LIMITS = MapLimits()
+MAX_GRID_SIDE = 32768
+MAX_GRID_CELLS = 1 << 26
+# Largest |coordinate| (m) of a frontier or memory entry taken from a message.
+MAX_COORDINATE = GRID_LIMITS.max_origin
 
 
 class ConversionError(ValueError):
@@ -70,6 +89,9 @@ def image_to_numpy(msg: Image, expected: tuple[str, ...] | None = None) -> NDArr
     item = np.dtype(dtype).itemsize
     if msg.width == 0 or msg.height == 0:
         raise ConversionError("empty image")
+    if msg.width > MAX_IMAGE_SIDE or msg.height > MAX_IMAGE_SIDE:
+        raise ConversionError(f"image of {msg.width}x{msg.height} pixels: each side must be "
+                              f"at most {MAX_IMAGE_SIDE}")
     row_bytes = msg.width * channels * item
     if msg.step < row_bytes:
         raise ConversionError(f"step {msg.step} < width*channels*size {row_bytes}")
@@ -102,26 +124,56 @@ def numpy_to_image(image: NDArray[np.generic], encoding: str, header: Header) ->
 def depth_to_metres(msg: Image) -> NDArray[np.float32]:
     """Depth image (32FC1 metres, or 16UC1 millimetres with 0 = no return) -> float32 metres.
 
-    Invalid pixels become NaN (REP 118); +/-inf are kept (too far / too near).
+    Invalid pixels become NaN (REP 118), negative depths included; +/-inf are kept (too far
+    / too near).
     """
     arr = image_to_numpy(msg, ("32FC1", "16UC1"))
     if msg.encoding == "16UC1":
         metres = arr.astype(np.float32) / 1000.0
         metres[arr == 0] = np.nan
         return metres
-    return arr.astype(np.float32, copy=False)
+    metres = arr.astype(np.float32, copy=False)
+    # A distance cannot be negative: such a pixel is invalid, not a point behind the camera
+    # (-inf, "too near", stays).
+    metres[(metres < 0.0) & np.isfinite(metres)] = np.nan
+    return metres
 
 
 def camera_info_to_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
-    """sensor_msgs/CameraInfo -> CameraIntrinsics (K only; distortion must be zero)."""
+    """sensor_msgs/CameraInfo -> CameraIntrinsics (K only; distortion must be zero).
+
+    K must be a pinhole matrix [fx 0 cx; 0 fy cy; 0 0 1] (skew ignored) with the principal
+    point on the image and a field of view of at most MAX_FOV_DEG per axis; binning and a
+    region of interest are not supported.
+    """
     k = [float(v) for v in msg.k]
-    if msg.width == 0 or msg.height == 0 or len(k) != 9:
+    w, h = int(msg.width), int(msg.height)
+    if w == 0 or h == 0 or len(k) != 9:
         raise ConversionError("camera_info without size or K")
+    if w > MAX_IMAGE_SIDE or h > MAX_IMAGE_SIDE:
+        raise ConversionError(f"camera_info of {w}x{h} pixels: each side must be at most "
+                              f"{MAX_IMAGE_SIDE}")
     if not all(math.isfinite(v) for v in k) or k[0] <= 0.0 or k[4] <= 0.0:
         raise ConversionError("camera_info K is not a valid pinhole matrix")
-    if any(abs(float(d)) > 1e-9 for d in msg.d):
+    if abs(k[3]) > 1e-9 or abs(k[6]) > 1e-9 or abs(k[7]) > 1e-9 or abs(k[8] - 1.0) > 1e-9:
+        raise ConversionError("camera_info K is not a valid pinhole matrix")
+    fx, fy, cx, cy = k[0], k[4], k[2], k[5]
+    if not (0.0 <= cx <= w and 0.0 <= cy <= h):
+        raise ConversionError(f"camera_info principal point ({cx:g}, {cy:g}) is off the "
+                              f"{w}x{h} image")
+    # The widest half-angle is at the image border farthest from the principal point.
+    widest = math.tan(math.radians(MAX_FOV_DEG / 2.0)) * (1.0 + 1e-9)  # 170 deg passes
+    if max(cx, w - cx) / fx > widest or max(cy, h - cy) / fy > widest:
+        raise ConversionError(f"camera_info field of view exceeds {MAX_FOV_DEG:g} deg "
+                              f"(fx {fx:g}, fy {fy:g} px)")
+    if not all(abs(float(d)) <= 1e-9 for d in msg.d):  # NaN fails too
         raise ConversionError("distorted images are not supported; rectify first")
-    return CameraIntrinsics(int(msg.width), int(msg.height), k[0], k[4], k[2], k[5])
+    if msg.binning_x > 1 or msg.binning_y > 1:
+        raise ConversionError("binned camera_info is not supported")
+    roi = msg.roi
+    if roi.width or roi.height or roi.x_offset or roi.y_offset:
+        raise ConversionError("camera_info with a region of interest is not supported")
+    return CameraIntrinsics(w, h, fx, fy, cx, cy)
 
 
 def intrinsics_to_camera_info(intr: CameraIntrinsics, header: Header) -> CameraInfo:
@@ -236,20 +288,36 @@ def occupancy_to_msg(occ: OccupancyExport, header: Header, floor_z: float = 0.0)
 
 
 def msg_to_occupancy(msg: OccupancyGrid) -> OccupancyExport:
-    """nav_msgs/OccupancyGrid -> core export; refuses rotated origins and size mismatches."""
+    """nav_msgs/OccupancyGrid -> core export.
+
+    Refused: a resolution outside the map files' range (GRID_LIMITS), sides beyond
+    MAX_GRID_SIDE or MAX_GRID_CELLS cells, data of another length than width * height,
+    cell values outside -1..100, a non-finite or far origin and a rotated one.
+    """
     info = msg.info
-    if not (math.isfinite(info.resolution) and info.resolution > 0.0):
-        raise ConversionError(f"map resolution {info.resolution} is not positive")
-    if len(msg.data) != info.width * info.height:
-        raise ConversionError(f"map data has {len(msg.data)} cells, expected "
-                              f"{info.width * info.height}")
+    res = float(info.resolution)
+    lim = GRID_LIMITS
+    if not (math.isfinite(res) and lim.min_resolution <= res <= lim.max_resolution):
+        raise ConversionError(f"map resolution {res:g} m is outside {lim.min_resolution:g}.."
+                              f"{lim.max_resolution:g} m")
+    w, h = int(info.width), int(info.height)
+    if w > MAX_GRID_SIDE or h > MAX_GRID_SIDE or w * h > MAX_GRID_CELLS:
+        raise ConversionError(f"map of {w}x{h} cells exceeds {MAX_GRID_SIDE} per side or "
+                              f"{MAX_GRID_CELLS} in all")
+    if len(msg.data) != w * h:
+        raise ConversionError(f"map data has {len(msg.data)} cells, expected {w * h}")
+    origin = info.origin.position
+    xy = (float(origin.x), float(origin.y))
+    if not all(math.isfinite(v) and abs(v) <= lim.max_origin for v in (*xy, origin.z)):
+        raise ConversionError(f"map origin is not finite or farther than {lim.max_origin:g} m")
     q = info.origin.orientation
-    if abs(abs(q.w) - 1.0) > 1e-6:
+    # Written so that NaN fails every comparison: only the identity (either sign) passes.
+    if not (abs(abs(q.w) - 1.0) <= 1e-6 and all(abs(v) <= 1e-6 for v in (q.x, q.y, q.z))):
         raise ConversionError("rotated map origins are not supported")
     data = np.asarray(msg.data, dtype=np.int8)
-    return OccupancyExport(data.reshape(info.height, info.width).copy(),
-                           (float(info.origin.position.x), float(info.origin.position.y)),
-                           float(info.resolution))
+    if data.size and (int(data.min()) < -1 or int(data.max()) > 100):
+        raise ConversionError("map cells must be -1 (unknown) or 0..100")
+    return OccupancyExport(data.reshape(h, w).copy(), xy, res)
 
 
 def frontiers_to_msg(frontiers: list[Frontier], header: Header, z: float = 0.0) -> FrontierArray:
@@ -262,12 +330,13 @@ def frontiers_to_msg(frontiers: list[Frontier], header: Header, z: float = 0.0) 
 
 
 def msg_to_frontiers(msg: FrontierArray) -> list[Frontier]:
-    """oval_interfaces/FrontierArray -> core frontiers (without their cell lists)."""
+    """oval_interfaces/FrontierArray -> core frontiers (without their cell lists); those with
+    a non-finite position or one beyond MAX_COORDINATE are left out."""
     return [
         Frontier(int(f.id), (float(f.position.x), float(f.position.y)), int(f.size),
                  np.zeros((0, 2), dtype=np.int64))
         for f in msg.frontiers
-        if math.isfinite(f.position.x) and math.isfinite(f.position.y)
+        if abs(f.position.x) <= MAX_COORDINATE and abs(f.position.y) <= MAX_COORDINATE
     ]
 
 
@@ -289,8 +358,14 @@ def entry_to_msg(entry: MemoryEntry, bins: tuple[int, int, int]) -> MemoryEntryM
 def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:
     """oval_interfaces/MemoryEntry -> core entry without crops (a subscriber's mirror)."""
     position = np.array([msg.position.x, msg.position.y, msg.position.z], dtype=np.float64)
-    if not np.all(np.isfinite(position)):
-        raise ConversionError(f"entry {msg.id} has a non-finite position")
+    if not np.all(np.abs(position) <= MAX_COORDINATE):  # NaN fails too
+        raise ConversionError(f"entry {msg.id} has a non-finite or far position")
+    if not (0.0 <= msg.confidence <= 1.0 and 0.0 <= msg.extent <= MAX_COORDINATE):
+        raise ConversionError(f"entry {msg.id}: confidence {msg.confidence:g} outside 0..1 "
+                              f"or extent {msg.extent:g} m invalid")
+    histogram = np.asarray(msg.histogram, dtype=np.float32)
+    if not np.all(histogram >= 0.0) or not np.all(np.isfinite(histogram)):
+        raise ConversionError(f"entry {msg.id} has a negative or non-finite histogram")
     weights = [float(w) for w in msg.label_weights]
     if len(weights) != len(msg.labels):
         raise ConversionError(f"entry {msg.id}: {len(msg.labels)} labels, "
@@ -299,7 +374,7 @@ def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:
         raise ConversionError(f"entry {msg.id} has a negative or non-finite label weight")
     return MemoryEntry(
         id=int(msg.id), label=str(msg.label), position=position,
-        histogram=np.asarray(msg.histogram, dtype=np.float32),
+        histogram=histogram,
         confidence=float(msg.confidence), first_seen=stamp_to_seconds(msg.first_seen),
         last_seen=stamp_to_seconds(msg.last_seen), observations=int(msg.observations),
         scene_key=str(msg.scene_key),

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,8 @@ from sim_bridge.world_generator import generate_world
 GENERATOR_VERSION = "oval-objectnav-1"
 DATASET_FORMAT = "oval_objectnav_dataset"
 SAME_FLOOR_HEIGHT = 0.5  # m; the paper's same-floor height difference
+# Larger dataset files are refused unread (a 10 000-episode dataset is about 4 MB).
+MAX_DATASET_BYTES = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -214,9 +216,18 @@ class Dataset:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Dataset:
-        """Inverse of :meth:`to_dict`."""
-        if d.get("format") != DATASET_FORMAT:
+        """Inverse of :meth:`to_dict`; anything else raises ValueError saying what."""
+        if not isinstance(d, dict) or d.get("format") != DATASET_FORMAT:
             raise ValueError(f"not an {DATASET_FORMAT} file")
+        try:
+            return cls._from_dict(d)
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as err:
+            # Hand-edited or foreign files: a missing key, a list where a number belongs...
+            raise ValueError(f"malformed {DATASET_FORMAT} file ({type(err).__name__}: "
+                             f"{str(err)[:200]})") from None
+
+    @classmethod
+    def _from_dict(cls, d: dict[str, Any]) -> Dataset:
         return cls(
             int(d["seed"]),
             str(d["generator_version"]),
@@ -258,9 +269,10 @@ def generate_dataset(
     return Dataset(seed, GENERATOR_VERSION, tuple(refs), tuple(make_lifelong_groups(episodes)))
 
 
-def load_world(ref: WorldRef) -> World:
-    """Regenerate a dataset's world; raises if the generator no longer makes the same one."""
-    world = generate_world(ref.seed)
+def load_world(ref: WorldRef, generate: Callable[[int], World] = generate_world) -> World:
+    """Regenerate a dataset's world (with ``generate``, e.g. a cache); raises ValueError if
+    the generator no longer makes the same one."""
+    world = generate(ref.seed)
     if world.name != ref.name or world.content_hash() != ref.content_hash:
         raise ValueError(f"world {ref.name!r} (seed {ref.seed}) differs from the dataset's")
     return world
@@ -272,8 +284,17 @@ def save_dataset(dataset: Dataset, path: str | Path) -> None:
 
 
 def load_dataset(path: str | Path) -> Dataset:
-    """Read a dataset written by :func:`save_dataset`."""
-    return Dataset.from_dict(json.loads(Path(path).read_text(encoding="utf-8")))
+    """Read a dataset written by :func:`save_dataset`. A file that is too big, not UTF-8
+    JSON or not a dataset raises ValueError; one that cannot be read, OSError."""
+    path = Path(path)
+    size = path.stat().st_size
+    if size > MAX_DATASET_BYTES:
+        raise ValueError(f"dataset file of {size} bytes exceeds {MAX_DATASET_BYTES}")
+    try:
+        raw = json.loads(path.read_text(encoding="utf-8"))
+    except RecursionError:  # nesting deeper than the parser's stack
+        raise ValueError("dataset file nests too deeply to be a dataset") from None
+    return Dataset.from_dict(raw)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -14,7 +14,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
     depth_to_metres,
@@ -22,8 +23,13 @@ from oval_ros.ros_convert import (
     image_to_numpy,
     stamp_to_ns,
 )
+from oval_ros.stamp_guard import StampGuard
 from oval_ros.sync import StampSynchronizer
 from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load_vocabulary
+
+# Largest instance id taken from sim/segmentation_classes: the simulator numbers its objects
+# from 1, and the labeller's per-id tables are as long as the largest id in a frame.
+MAX_INSTANCE_ID = 65535
 
 
 class AutoLabellerNode(Node):
@@ -41,32 +47,50 @@ class AutoLabellerNode(Node):
         self.labeller = AutoLabeller(
             load_vocabulary(vocab_file or None), LabellerConfig(noise_scale=noise), self._seed)
         self._instances: dict[int, InstanceInfo] = {}
+        self._known = np.zeros(0, dtype=np.int32)  # the table's ids, for masking frames
         sensor_qos = qos.sensor_subscription(declare(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
             "runs) instead of best effort (REP 2003)", read_only=True))
-        self._sync = StampSynchronizer(
-            ("seg", "depth"), on_discard=lambda why: self.drops.drop("unmatched_stamp", why))
         self.drops = DropCounter(self)
+        # Guarded like the mapping and memory nodes' (oval_ros.stamp_guard): one pair stamped
+        # far ahead, or a source whose time starts again, must not stop every later frame.
+        self._sync = StampGuard(
+            StampSynchronizer(("seg", "depth"),
+                              on_discard=lambda why: self.drops.drop("unmatched_stamp", why)),
+            declare_stamp_guard(self), on_refuse=lambda why: self.drops.drop("future_stamp", why),
+            on_restart=lambda message: self.get_logger().warn(message, throttle_duration_sec=5.0))
         self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
-        self.create_subscription(Image, "camera/segmentation/image_raw",
-                                 lambda m: self._on_image("seg", m), sensor_qos)
-        self.create_subscription(Image, "camera/depth/image_raw",
-                                 lambda m: self._on_image("depth", m), sensor_qos)
-        self.create_subscription(SegmentationClasses, "sim/segmentation_classes",
-                                 self._on_classes, qos.LATCHED)
+        # Behind the last-resort guard: an input the checks miss is dropped and counted.
+        self.create_subscription(Image, "camera/segmentation/image_raw", guard_callback(
+            self.drops, "segmentation image", lambda m: self._on_image("seg", m)), sensor_qos)
+        self.create_subscription(Image, "camera/depth/image_raw", guard_callback(
+            self.drops, "depth image", lambda m: self._on_image("depth", m)), sensor_qos)
+        self.create_subscription(SegmentationClasses, "sim/segmentation_classes", guard_callback(
+            self.drops, "segmentation classes", self._on_classes), qos.LATCHED)
 
     def _on_classes(self, msg: SegmentationClasses) -> None:
         if not len(msg.ids) == len(msg.categories) == len(msg.color_names):
             self.drops.drop("bad_classes", "parallel arrays of different lengths")
             return
-        self._instances = {
-            int(i): InstanceInfo(str(c), str(n))
-            for i, c, n in zip(msg.ids, msg.categories, msg.color_names, strict=True)
-        }
+        instances: dict[int, InstanceInfo] = {}
+        bad_ids = unknown = 0
+        for i, c, n in zip(msg.ids, msg.categories, msg.color_names, strict=True):
+            if not 1 <= int(i) <= MAX_INSTANCE_ID:
+                bad_ids += 1
+            elif str(c) not in self.labeller.vocabulary.wordings:
+                unknown += 1  # the labeller has no wording for it: it could not name it
+            else:
+                instances[int(i)] = InstanceInfo(str(c), str(n))
+        if bad_ids or unknown:
+            self.drops.drop("bad_classes", f"{bad_ids} ids outside 1..{MAX_INSTANCE_ID} and "
+                            f"{unknown} categories outside the vocabulary left out")
+        self._instances = instances
+        self._known = np.array(sorted(instances), dtype=np.int32)
         self._sync.reset()
 
     def _on_image(self, stream: str, msg: Image) -> None:
-        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg)
+        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
+                               self.get_clock().now().nanoseconds)
         if frame is None:
             return
         try:
@@ -82,6 +106,9 @@ class AutoLabellerNode(Node):
             self.drops.drop("no_classes", "no sim/segmentation_classes received yet")
             return
         stamp_ns = stamp_to_ns(frame["seg"].header.stamp)
+        # Ids outside the table are nothing the labeller can name: background, so that an
+        # id of 2**31 in a frame cannot size its per-id tables.
+        seg = np.where((seg <= 0) | np.isin(seg, self._known), seg, 0)
         detections = self.labeller.label(seg, depth, self._instances, frame_key=stamp_ns)
         self._pub.publish(detections_to_msg(detections, frame["seg"].header))
 

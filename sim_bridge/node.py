@@ -41,7 +41,13 @@ from std_msgs.msg import Header
 
 from oval_ros import qos
 from oval_ros.geometry import base_pose_matrix
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import (
+    DropCounter,
+    declare,
+    guard_callback,
+    guard_service,
+    run_node,
+)
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
@@ -137,12 +143,17 @@ class SimBridge(Node):
         self._pub_tf = (
             self.create_publisher(TFMessage, "/tf", qos.COMMANDS) if TFMessage else None
         )
-        self.create_service(SimStep, "sim/step", self._on_step)
+        # Every callback behind the last-resort guard: a request or message the checks
+        # below miss is answered as failed (or dropped) and counted, never a dead bridge.
+        self.create_service(SimStep, "sim/step",
+                            guard_service(self._drops, "sim/step", self._on_step))
         if mode == "cmd_vel":
             self._setup_cmd_vel(drive, odom_rate, camera_rate)
-        self.create_service(SimReset, "sim/reset", self._on_reset)
+        self.create_service(SimReset, "sim/reset",
+                            guard_service(self._drops, "sim/reset", self._on_reset))
         # Ground truth: for the evaluator only; no robot node calls it.
-        self.create_service(EvaluateStop, "evaluation/evaluate_stop", self._on_evaluate)
+        self.create_service(EvaluateStop, "evaluation/evaluate_stop", guard_service(
+            self._drops, "evaluation/evaluate_stop", self._on_evaluate))
 
         if declare(self, "load_on_start", True, "load world_seed at start-up"):
             self.session.reset_world(self._world_seed, self._floor, None)
@@ -154,13 +165,15 @@ class SimBridge(Node):
 
     def _setup_cmd_vel(self, drive: DriveConfig, odom_rate: float, camera_rate: float) -> None:
         self._pub_odom = self.create_publisher(Odometry, "odom", qos.SENSOR_PUB)
-        self.create_subscription(Twist, "cmd_vel", self._on_cmd_vel, qos.VELOCITY_SUB)
+        self.create_subscription(Twist, "cmd_vel",
+                                 guard_callback(self._drops, "cmd_vel", self._on_cmd_vel),
+                                 qos.VELOCITY_SUB)
         self._physics_clock = FixedRateClock(
             drive.period_ns, max(1, math.ceil(MAX_BACKLOG_S / drive.dt)))
         self._odom_divider = RateDivider(round(1e9 / odom_rate))
         self._camera_divider = RateDivider(round(1e9 / camera_rate))
         self._dropped_ticks = 0
-        self.create_timer(drive.dt, self._on_physics)
+        self.create_timer(drive.dt, guard_callback(self._drops, "physics tick", self._on_physics))
 
     # -- services ---------------------------------------------------------------------
     def _on_step(self, request: SimStep.Request, response: SimStep.Response) -> SimStep.Response:

@@ -11,6 +11,7 @@ commands, one physics period of sim time per :meth:`SimSession.tick`).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +22,10 @@ from sim_bridge.ground_truth import floor_ground_truth, is_success
 from sim_bridge.simulator import Observation, SimConfig, Simulator, StepResult
 from sim_bridge.world import World
 from sim_bridge.world_generator import generate_world
+
+# Generated worlds kept per session: a refused or repeated reset of a recent world costs no
+# regeneration (~0.2 s to several s each), so a flood of bad resets cannot stall the bridge.
+WORLD_CACHE_SIZE = 4
 
 
 @dataclass(frozen=True)
@@ -52,6 +57,7 @@ class SimSession:
         self.step_count = 0
         # Sim time never goes back, also across resets, so stamps stay unique.
         self._ticks = 0
+        self._worlds: OrderedDict[int, World] = OrderedDict()
 
     @property
     def mode(self) -> str:
@@ -112,26 +118,40 @@ class SimSession:
                 self.sim.close()
             self.sim = sim
 
+    def generate(self, world_seed: int) -> World:
+        """:func:`generate_world` of ``world_seed``, from the cache of recent worlds."""
+        world = self._worlds.pop(world_seed, None)
+        if world is None:
+            world = generate_world(world_seed)
+        self._worlds[world_seed] = world
+        while len(self._worlds) > WORLD_CACHE_SIZE:
+            self._worlds.popitem(last=False)
+        return world
+
     def reset_episode(self, episode_file: str, episode_id: str) -> Episode | None:
-        """Load an episode of a dataset file: its world and start pose."""
+        """Load an episode of a dataset file: its world and start pose. Anything wrong with
+        the file or the episode raises ValueError (or OSError from reading it)."""
         path = Path(episode_file)
         if not path.is_file():
-            raise ValueError(f"episode file {episode_file!r} does not exist")
+            raise ValueError(f"episode file {_short(episode_file)} does not exist")
         dataset = load_dataset(path)
         episodes = {e.episode_id: e for g in dataset.groups for e in g.episodes}
         if episode_id not in episodes:
-            raise ValueError(f"episode {episode_id!r} is not in {episode_file}")
+            raise ValueError(f"episode {_short(episode_id)} is not in {_short(episode_file)}")
         episode = episodes[episode_id]
-        ref = next(w for w in dataset.worlds if w.name == episode.scene)
+        ref = next((w for w in dataset.worlds if w.name == episode.scene), None)
+        if ref is None:
+            raise ValueError(f"episode {_short(episode_id)} names scene "
+                             f"{_short(episode.scene)}, which the file's worlds lack")
         start = (episode.start_xyz[0], episode.start_xyz[1], episode.start_yaw)
-        self._place(load_world(ref), start, episode.floor)
+        self._place(load_world(ref, self.generate), start, episode.floor)
         return self._started(episode)
 
     def reset_world(
         self, world_seed: int, floor: int, start: tuple[float, float, float] | None
     ) -> None:
         """Load a generated world; without ``start`` the robot goes to a seeded free spot."""
-        world = generate_world(world_seed)
+        world = self.generate(world_seed)
         if floor not in {f.index for f in world.floors}:
             raise ValueError(f"world {world_seed} has no floor {floor}")
         if start is None:
@@ -196,6 +216,11 @@ class SimSession:
         within = is_success(world, category, pose.floor, pose.x, pose.y)
         geodesic = floor_ground_truth(world, pose.floor).path_length_from(category, pose.x, pose.y)
         return StopEvaluation(within, geodesic, sim.path_length)
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """``text`` quoted for a message, cut to ``limit`` characters (requests may be huge)."""
+    return repr(text if len(text) <= limit else text[:limit] + "...")
 
 
 def default_start(world: World, floor: int, seed: int) -> tuple[float, float, float]:

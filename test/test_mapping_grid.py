@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
-from oval_ros.mapping.grid import GrowingGrid
+from oval_ros.mapping.grid import GridLimitError, GrowingGrid
 from oval_ros.mapping.map_io import load_map, read_pgm, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.synthetic import Wall, box_room, look_around, render_depth, wall_cells
@@ -48,6 +48,33 @@ def test_grid_growth_keeps_cells_and_data() -> None:
                                   [[2, 3], [-1, 0]])
     ox, oy = g.origin
     assert ox == pytest.approx(g.offset[0] * 0.05) and oy == pytest.approx(g.offset[1] * 0.05)
+
+
+def test_grid_growth_is_bounded_and_a_refused_write_changes_nothing() -> None:
+    g = GrowingGrid({"a": (np.int16, -1)}, 0.1, margin_m=5.0, max_side_m=10.0)  # 100 cells
+    g.ensure((0, 0), (59, 9))
+    # The margin is clipped to the bound, split evenly around the cells written.
+    assert g.shape[1] == 100 and g.offset[0] == -20
+    g.ensure((-20, 0), (79, 9))  # inside the storage
+    shape, offset = g.shape, g.offset
+    with pytest.raises(GridLimitError, match="more than max 10 m"):
+        g.ensure((80, 0), (80, 0))  # 101 cells with what is stored
+    with pytest.raises(GridLimitError):
+        g.ensure_points(np.array([[1.0e5, 0.0]]))
+    assert g.shape == shape and g.offset == offset
+
+
+def test_a_frame_far_away_is_refused_and_the_map_kept() -> None:
+    m = ObstacleMap(ObstacleMapConfig(max_extent=40.0))
+    look_around(m.integrate, ROOM, K, [(0.0, 0.0)], n_yaw=2)
+    before = {k: v.copy() for k, v in m.grid.layers.items()}
+    far = camera_pose_matrix(1.0e5, 0.0, 0.0, 0.88, 0.0)
+    depth = np.full((K.height, K.width), 2.0, dtype=np.float32)
+    with pytest.raises(GridLimitError):
+        m.integrate(depth, K, far)
+    assert m.grid.nbytes == sum(v.nbytes for v in before.values())
+    for k, v in m.grid.layers.items():
+        np.testing.assert_array_equal(v, before[k])
 
 
 def test_box_room_walls_match_truth(room_map: ObstacleMap) -> None:

@@ -33,6 +33,7 @@ from oval_ros.navigation.percept import EndReason, EpisodeOutcome, Percept
 
 CONFIG = RunnerConfig(sync_timeout=1.0, step_timeout=2.0, start_timeout=0.5)
 MS = 1_000_000  # stamps are integer nanoseconds
+NS = 1_000_000_000
 TERMS = QueryAnswer(True, "cup: lexicon", ("cup", "mug"), ("goal", "lexicon"))
 
 
@@ -340,6 +341,26 @@ def test_buffer_evicts_by_arrival_and_keeps_the_awaited_frame() -> None:
     assert frames.complete(2000) and frames.complete(8000)
     with pytest.raises(ValueError):
         FrameSync(log, capacity=1)
+
+
+def test_far_future_inputs_are_refused_and_cannot_poison_later_ones() -> None:
+    log = Log()
+    frames = FrameSync(log, max_future_ns=2 * NS)
+    clock = 10 * NS
+    far = clock + 10**6 * NS
+    assert not frames.add_part("memory", far, clock)
+    assert not frames.add_pose(far, CameraPose(0.0, 0.0, 0.0, 0.0), clock)
+    assert not frames.add_detections(far, [], clock)
+    assert [r for r, _ in log.drops] == ["future_stamp"] * 3
+    assert frames.add_part("memory", clock + NS, clock)  # within max_future: taken
+    # One let in while the clock was unknown (0) is forgotten once the clock is known.
+    assert frames.add_part("map", far, 0)
+    assert frames.add_part("map", clock, clock) and frames.behind(clock) == ["frontiers"]
+    assert any("ahead of the node's clock" in w for w in log.warnings)
+    # Without max_future_ns the stamps are taken as before.
+    assert FrameSync(log).add_part("map", far, clock)
+    with pytest.raises(ValueError):
+        FrameSync(log, max_future_ns=0)
 
 
 def test_camera_pose_from_the_optical_frame() -> None:

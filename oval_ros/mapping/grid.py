@@ -16,10 +16,17 @@ IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 
 
+class GridLimitError(ValueError):
+    """A write that would grow the grid beyond its largest allowed side."""
+
+
 class GrowingGrid:
     """Layers of equal shape, re-allocated with a doubling margin when a write falls outside.
 
-    ``layers`` maps a name to (dtype, fill value for unseen cells).
+    ``layers`` maps a name to (dtype, fill value for unseen cells). ``max_side_m`` bounds
+    each side of the storage, margins included: a write that would need more raises
+    :class:`GridLimitError` and changes nothing (one hostile or corrupt pose 1e5 m away must
+    not allocate gigabytes); the doubling margin is clipped to the bound.
     """
 
     def __init__(
@@ -28,6 +35,7 @@ class GrowingGrid:
         resolution: float,
         anchor: tuple[float, float] = (0.0, 0.0),
         margin_m: float = 2.0,
+        max_side_m: float = math.inf,
     ) -> None:
         if not (math.isfinite(resolution) and resolution > 0.0):
             raise ValueError(f"resolution must be > 0, got {resolution}")
@@ -36,6 +44,11 @@ class GrowingGrid:
         self.resolution = float(resolution)
         self.anchor = (float(anchor[0]), float(anchor[1]))
         self.margin_cells = max(1, math.ceil(margin_m / resolution))
+        if not max_side_m > 0.0:
+            raise ValueError(f"max_side_m must be > 0, got {max_side_m}")
+        self.max_side_m = float(max_side_m)
+        self.max_side_cells = (math.inf if math.isinf(max_side_m)
+                               else max(1, math.floor(max_side_m / resolution)))
         self._specs = {name: (np.dtype(dt), fill) for name, (dt, fill) in layers.items()}
         self.offset = (0, 0)  # global (ix, iy) of array[0, 0]
         self.layers: dict[str, NDArray[np.generic]] = {
@@ -112,6 +125,10 @@ class GrowingGrid:
                 max_cell[0] + grow_x if max_cell[0] >= ox + w else ox + w - 1,
                 max_cell[1] + grow_y if max_cell[1] >= oy + h else oy + h - 1,
             )
+        if h and w:  # the box that must fit: the new cells and the current storage
+            min_cell = (min(min_cell[0], ox), min(min_cell[1], oy))
+            max_cell = (max(max_cell[0], ox + w - 1), max(max_cell[1], oy + h - 1))
+        lo, hi = self._clip(lo, hi, min_cell, max_cell)
         new_h, new_w = hi[1] - lo[1] + 1, hi[0] - lo[0] + 1
         for name, (dt, fill) in self._specs.items():
             new = np.full((new_h, new_w), fill, dtype=dt)
@@ -120,6 +137,26 @@ class GrowingGrid:
                 new[r0 : r0 + h, c0 : c0 + w] = self.layers[name]
             self.layers[name] = new
         self.offset = (lo[0], lo[1])
+
+    def _clip(
+        self, lo: tuple[int, int], hi: tuple[int, int], need_lo: tuple[int, int],
+        need_hi: tuple[int, int],
+    ) -> tuple[tuple[int, int], tuple[int, int]]:
+        """The storage box [lo, hi] shrunk to max_side_cells per axis, still holding the
+        needed box; GridLimitError when the needed box alone is too large."""
+        limit = self.max_side_cells
+        out_lo, out_hi = list(lo), list(hi)
+        for axis in (0, 1):
+            need = need_hi[axis] - need_lo[axis] + 1
+            if need > limit:
+                raise GridLimitError(
+                    f"the map would span {need * self.resolution:.1f} m along "
+                    f"{'xy'[axis]}, more than max {self.max_side_m:g} m")
+            spare = limit - need
+            if out_hi[axis] - out_lo[axis] + 1 > limit:  # split the margin evenly
+                out_lo[axis] = need_lo[axis] - int(spare // 2)
+                out_hi[axis] = need_hi[axis] + int(spare - spare // 2)
+        return (out_lo[0], out_lo[1]), (out_hi[0], out_hi[1])
 
     def ensure_points(self, xy: FloatArray) -> None:
         """Grow the storage to cover world points (N, 2)."""

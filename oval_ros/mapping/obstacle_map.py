@@ -35,6 +35,10 @@ class ObstacleMapConfig:
     # Floor returns needed in a remembered obstacle cell (without a new hit) to clear it.
     clear_free_hits: int = 20
     growth_margin: float = 2.0
+    # Largest side of the map (m): a frame that would grow it further is refused (a pose
+    # far away, corrupt or hostile, must not allocate gigabytes); 250 m at 5 cm is
+    # 25 M cells (100 MB of layers), a large building's floor.
+    max_extent: float = 250.0
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,7 @@ class ObstacleMap:
             self.config.resolution,
             anchor,
             self.config.growth_margin,
+            self.config.max_extent,
         )
         # Bumped on every change so that caches (inflation, planners) know to refresh.
         self.version = 0

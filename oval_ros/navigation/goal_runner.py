@@ -111,13 +111,23 @@ class FrameSync:
     Keeps the ``capacity`` frames that appeared most recently (by arrival, not by stamp: a
     new timeline's small stamps must not be the ones evicted), and always the floor's frame
     while it is awaited.
+
+    Every input may carry the node's clock (``clock_ns``; 0 = not known yet). With
+    ``max_future_ns`` set, an input stamped further ahead of it is refused ("future_stamp"),
+    and a map / frontiers / memory stamp kept from before the clock fell behind it (the
+    clock went back, or the input came before the clock was known) is forgotten, so one
+    far-future publication cannot make every later one look stale (stamp poisoning).
     """
 
-    def __init__(self, reporter: Reporter, capacity: int = 32) -> None:
+    def __init__(self, reporter: Reporter, capacity: int = 32,
+                 max_future_ns: int | None = None) -> None:
         if capacity < 2:  # the awaited frame plus a newer one
             raise ValueError("capacity must be >= 2")
+        if max_future_ns is not None and max_future_ns <= 0:
+            raise ValueError("max_future_ns must be > 0")
         self.reporter = reporter
         self.capacity = capacity
+        self.max_future_ns = max_future_ns
         self._frames: OrderedDict[int, _Frame] = OrderedDict()
         self._parts = dict.fromkeys(PARTS, -1)
         self.camera: tuple[int, int] | None = None  # image (width, height)
@@ -128,30 +138,39 @@ class FrameSync:
         self.time_went_back = 0
 
     # -- inputs ------------------------------------------------------------------------
-    def add_detections(self, stamp: int, detections: Sequence[Detection]) -> bool:
-        """The detections of frame ``stamp``; False when refused (older than the floor)."""
-        frame = self._frame(stamp, "detections")
+    def add_detections(self, stamp: int, detections: Sequence[Detection],
+                       clock_ns: int = 0) -> bool:
+        """The detections of frame ``stamp``; False when refused (older than the floor, or
+        ahead of the clock)."""
+        frame = self._frame(stamp, "detections", clock_ns)
         if frame is not None:
             frame.detections = tuple(detections)
         return frame is not None
 
-    def add_pose(self, stamp: int, pose: CameraPose) -> bool:
+    def add_pose(self, stamp: int, pose: CameraPose, clock_ns: int = 0) -> bool:
         """The camera pose of frame ``stamp``; False when refused."""
-        frame = self._frame(stamp, "camera pose")
+        frame = self._frame(stamp, "camera pose", clock_ns)
         if frame is not None:
             frame.pose = pose
         return frame is not None
 
-    def add_rgb(self, stamp: int, rgb: NDArray[np.uint8]) -> bool:
+    def add_rgb(self, stamp: int, rgb: NDArray[np.uint8], clock_ns: int = 0) -> bool:
         """The colour image of frame ``stamp`` (only the vision endpoint reads it)."""
-        frame = self._frame(stamp, "image")
+        frame = self._frame(stamp, "image", clock_ns)
         if frame is not None:
             frame.rgb = rgb
         return frame is not None
 
-    def add_part(self, name: str, stamp: int) -> bool:
+    def add_part(self, name: str, stamp: int, clock_ns: int = 0) -> bool:
         """A map / frontiers / memory publication stamped ``stamp``: True when the adapter
-        should apply it, False when it is older than the one already applied (refused)."""
+        should apply it, False when it is older than the one already applied or ahead of
+        the clock (refused)."""
+        if self._ahead(stamp, clock_ns, name):
+            return False
+        if self._ahead(self._parts[name], clock_ns):
+            self.reporter.warn(f"the {name} kept is of frame {_s(self._parts[name])}, ahead of "
+                               f"the node's clock ({_s(clock_ns)}): forgotten")
+            self._parts[name] = -1
         if stamp < self._parts[name]:
             self.reporter.drop("stale_frame", f"{name} of frame {_s(stamp)} after the one of "
                                f"{_s(self._parts[name])}: refused")
@@ -226,9 +245,22 @@ class FrameSync:
         return Percept(pose.x, pose.y, pose.yaw, pose.tilt, collided, frame.detections,
                        self.camera[0], self.camera[1], frame.rgb)
 
-    def _frame(self, stamp: int, what: str) -> _Frame | None:
+    def _ahead(self, stamp: int, clock_ns: int, what: str = "") -> bool:
+        """Whether ``stamp`` is too far ahead of a known clock; refused (counted) when
+        ``what`` names the input."""
+        if self.max_future_ns is None or clock_ns <= 0 or stamp <= clock_ns + self.max_future_ns:
+            return False
+        if what:
+            self.reporter.drop("future_stamp", f"{what} of frame {_s(stamp)}, more than "
+                               f"{_s(self.max_future_ns)} ahead of the node's clock "
+                               f"({_s(clock_ns)}): refused")
+        return True
+
+    def _frame(self, stamp: int, what: str, clock_ns: int) -> _Frame | None:
         if stamp < 0:
             self.reporter.drop("bad_stamp", f"{what} stamped {stamp} ns: refused")
+            return None
+        if self._ahead(stamp, clock_ns, what):
             return None
         if stamp < self.floor:
             if stamp <= self._previous_floor:

@@ -60,7 +60,8 @@ from oval_ros.base.controller import (
     is_at_rest,
 )
 from oval_ros.geometry import CameraIntrinsics, yaw_of
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -209,6 +210,9 @@ class BaseControllerNode(Node):
         self._frame_timeout = self._num("frame_timeout", 2.0,
                                         "wait this long for a depth frame taken after "
                                         "the base came to rest (s)", 0.1, 30.0)
+        # One odom or depth message stamped far ahead would otherwise block every later
+        # odometry (out of order) or keep one clearance "fresh" for ever.
+        self._stamps = declare_stamp_guard(self)
 
         self.drops = DropCounter(self)
         self.controller = BaseController(self.config)
@@ -220,11 +224,15 @@ class BaseControllerNode(Node):
 
         io_group = MutuallyExclusiveCallbackGroup()
         self._pub_cmd = self.create_publisher(Twist, "cmd_vel", qos.COMMANDS)
-        self.create_subscription(Odometry, "odom", self._on_odom, qos.SENSOR_SUB,
-                                 callback_group=io_group)
-        self.create_subscription(Image, "camera/depth/image_raw", self._on_depth,
+        # Behind the last-resort guard: an input the checks miss is dropped and counted.
+        self.create_subscription(Odometry, "odom",
+                                 guard_callback(self.drops, "odom", self._on_odom),
                                  qos.SENSOR_SUB, callback_group=io_group)
-        self.create_subscription(CameraInfo, "camera/camera_info", self._on_info,
+        self.create_subscription(Image, "camera/depth/image_raw",
+                                 guard_callback(self.drops, "depth image", self._on_depth),
+                                 qos.SENSOR_SUB, callback_group=io_group)
+        self.create_subscription(CameraInfo, "camera/camera_info",
+                                 guard_callback(self.drops, "camera_info", self._on_info),
                                  qos.SENSOR_SUB, callback_group=io_group)
         self.create_timer(self.config.period, self._on_tick, callback_group=io_group)
         self.create_service(SimStep, "base_controller/execute", self._on_execute,
@@ -248,9 +256,17 @@ class BaseControllerNode(Node):
             self.drops.drop("bad_odom", str(err))
             return
         stamp = stamp_to_seconds(msg.header.stamp)
-        if self._odom and stamp < self._odom[-1].stamp:
-            self.drops.drop("odom_out_of_order", f"stamp {stamp:.3f} s")
+        if not self._plausible_stamp("odom", stamp):
             return
+        if self._odom and stamp < self._odom[-1].stamp:
+            if self._odom[-1].stamp - stamp <= self._stamps.max_backwards:
+                self.drops.drop("odom_out_of_order", f"stamp {stamp:.3f} s")
+                return
+            # Far back: the driver's time began again (restart); the history is void.
+            self.get_logger().warn(
+                f"odom time went back from {self._odom[-1].stamp:.3f} s to {stamp:.3f} s: "
+                "odometry history cleared", throttle_duration_sec=5.0)
+            self._odom.clear()
         pose = Pose2D(float(t[0, 3]), float(t[1, 3]), yaw_of(t))
         self._odom.append(OdomSample(stamp, pose, msg.pose.pose))
 
@@ -271,11 +287,22 @@ class BaseControllerNode(Node):
             self.drops.drop("bad_depth", str(err))
             return
         stamp = stamp_to_seconds(msg.header.stamp)
+        if not self._plausible_stamp("depth", stamp):
+            return
         self._clearance = Clearance(gap, stamp, self._pose_at(stamp))
         run = self._run
         if (run is not None and run.phase is Phase.WAITING_FRAME and run.frame_stamp is None
                 and stamp >= run.rest_stamp):
             run.frame_stamp = msg.header.stamp
+
+    def _plausible_stamp(self, what: str, stamp: float) -> bool:
+        """False (and a counted drop) for a stamp before the epoch or more than
+        ``max_future_stamp`` ahead of the node's clock (unchecked while it reads 0)."""
+        now = self._now()
+        if stamp < 0.0 or (now > 0.0 and stamp > now + self._stamps.max_future):
+            self.drops.drop(f"{what}_bad_stamp", f"stamp {stamp:.3f} s, clock {now:.3f} s")
+            return False
+        return True
 
     def _pose_at(self, stamp: float) -> Pose2D | None:
         """The newest odometry pose not newer than ``stamp`` (the oldest one if none)."""

@@ -1,11 +1,17 @@
-"""What every node shares: declared parameters, counted drops, and a clean main()."""
+"""What every node shares: declared parameters, counted drops, a last-resort guard for
+callbacks, and a clean main()."""
 
 from __future__ import annotations
 
+import functools
+import inspect
+import math
+import os
 import time
+import traceback
 from collections import Counter
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import (
@@ -15,6 +21,25 @@ from rcl_interfaces.msg import (
 )
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+# Seconds between two warnings of one drop reason; the environment variable
+# OVAL_DROP_LOG_PERIOD overrides it (0 logs every drop, each with its running count: what
+# benchmarks/fuzz_nodes.py counts refusals from).
+DROP_LOG_PERIOD_S = 5.0
+DROP_LOG_PERIOD_ENV = "OVAL_DROP_LOG_PERIOD"
+# The drop reason of a callback that raised (see guard_callback / guard_service).
+CALLBACK_ERROR = "callback_error"
+
+Response = TypeVar("Response")
+
+
+def drop_log_period() -> float:
+    """The drop-warning period: OVAL_DROP_LOG_PERIOD when it is a number >= 0, else 5 s."""
+    try:
+        period = float(os.environ.get(DROP_LOG_PERIOD_ENV, DROP_LOG_PERIOD_S))
+    except ValueError:
+        return DROP_LOG_PERIOD_S
+    return period if math.isfinite(period) and period >= 0.0 else DROP_LOG_PERIOD_S
 
 
 def declare(
@@ -43,11 +68,13 @@ def declare(
 class DropCounter:
     """Counts dropped inputs by reason and logs each reason at most once per period."""
 
-    def __init__(self, node: Node, period_s: float = 5.0) -> None:
+    def __init__(self, node: Node, period_s: float | None = None) -> None:
         self._node = node
-        self._period_s = period_s
+        self._period_s = drop_log_period() if period_s is None else period_s
         self.counts: Counter[str] = Counter()
         self._logged_at: dict[str, float] = {}
+        # (callback, exception type) pairs whose traceback has been logged once.
+        self._traced: set[tuple[str, str]] = set()
 
     def drop(self, reason: str, detail: str = "") -> None:
         """Record one dropped input; warn (rate-limited per reason) with the running count."""
@@ -64,6 +91,77 @@ class DropCounter:
     def total(self) -> int:
         """All drops so far."""
         return sum(self.counts.values())
+
+    def exception(self, where: str, err: Exception) -> None:
+        """Count a callback that raised as a drop; the first time a callback raises a given
+        exception type its traceback is logged as an error (it is a bug to fix)."""
+        frames = traceback.extract_tb(err.__traceback__)
+        at = f" at {frames[-1].filename}:{frames[-1].lineno}" if frames else ""
+        key = (where, type(err).__name__)
+        if key not in self._traced:
+            self._traced.add(key)
+            self._node.get_logger().error(
+                f"{where} raised; input dropped, node kept running:\n"
+                + "".join(traceback.format_exception(err)).rstrip())
+        self.drop(CALLBACK_ERROR, f"{where}: {type(err).__name__}: {err}{at}")
+
+
+def guard_callback(drops: DropCounter, where: str,
+                   callback: Callable[..., Any]) -> Callable[..., None]:
+    """Last resort for a subscription or timer callback: an exception it raises is logged,
+    counted (:meth:`DropCounter.exception`) and its input dropped, instead of ending the
+    executor's spin and with it the node. Validation belongs in the callback; this only
+    keeps a missed case from killing the process."""
+
+    @functools.wraps(callback)
+    def guarded(*args: Any) -> None:
+        try:
+            callback(*args)
+        except Exception as err:  # the last resort: anything the callback missed
+            drops.exception(where, err)
+    return guarded
+
+
+def failed_response(response: Response, message: str) -> Response:
+    """A fresh response of ``response``'s type that says it failed: ``success`` /
+    ``accepted`` false and ``message`` / ``reason`` set, where the type has them."""
+    fresh: Response = type(response)()
+    for flag in ("success", "accepted"):
+        if hasattr(fresh, flag):
+            setattr(fresh, flag, False)
+    for text in ("message", "reason"):
+        if hasattr(fresh, text):
+            setattr(fresh, text, message)
+    return fresh
+
+
+def guard_service(drops: DropCounter, where: str,
+                  callback: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+    """Last resort for a service callback (plain or ``async``): an exception it raises is
+    logged and counted as in :func:`guard_callback`, and the caller gets an answer that says
+    so (:func:`failed_response`) instead of no answer from a dead node."""
+
+    def refuse(response: Any, err: Exception) -> Any:
+        drops.exception(where, err)
+        return failed_response(response, f"internal error in {where}: "
+                               f"{type(err).__name__}: {err}")
+
+    if inspect.iscoroutinefunction(callback):
+        @functools.wraps(callback)
+        async def guarded_async(request: Any, response: Any) -> Any:
+            try:
+                return await callback(request, response)
+            except Exception as err:  # the last resort: anything the callback missed
+                return refuse(response, err)
+        return guarded_async
+
+    @functools.wraps(callback)
+    def guarded(request: Any, response: Any) -> Any:
+        try:
+            return callback(request, response)
+        except Exception as err:  # the last resort: anything the callback missed
+            return refuse(response, err)
+    return guarded
 
 
 def run_node(

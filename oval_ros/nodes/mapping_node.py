@@ -22,6 +22,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from oval_ros import qos
 from oval_ros.files import FileArea, default_root
 from oval_ros.mapping.frontiers import FrontierConfig, extract_frontiers
+from oval_ros.mapping.grid import GridLimitError
 from oval_ros.mapping.map_io import MapFileError, MapLimits, load_map, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
 from oval_ros.nodes.common import DropCounter, declare, run_node
@@ -56,6 +57,9 @@ class MappingNode(Node):
             pixel_stride=declare(self, "pixel_stride", 2, "use every n-th pixel row/column",
                                  1, 16),
             robot_radius=declare(self, "robot_radius", 0.18, "inflation radius (m)", 0.0, 2.0),
+            max_extent=declare(self, "max_map_extent", 250.0, "largest side of the map: frames "
+                               "that would grow it further are refused (m)", 1.0, 5000.0,
+                               read_only=True),
             speck_max_area=declare(self, "speck_max_area", 0.1,
                                    "enclosed unexplored blobs up to this area are absorbed "
                                    "(m^2)", 0.0, 10.0),
@@ -145,6 +149,10 @@ class MappingNode(Node):
         floor_z = float(t_map_optical[2, 3]) - self._camera_height
         try:
             self.map.integrate(depth, intrinsics, t_map_optical, floor_z)
+        except GridLimitError as err:
+            self.drops.drop("map_too_large", f"{err}; call map/clear after relocating the "
+                            "robot, or raise max_map_extent")
+            return
         except ValueError as err:
             self.drops.drop("rejected_frame", str(err))
             return

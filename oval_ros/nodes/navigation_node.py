@@ -42,6 +42,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -84,6 +85,7 @@ from oval_ros.navigation.verification import VerificationConfig
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.navigation.world_view import MirrorWorldView
 from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -203,7 +205,8 @@ class NavigationNode(Node):
         self._declare_config()
         self.drops = DropCounter(self)
         self._reporter = _Reporter(self, self.drops)
-        self.frames = FrameSync(self._reporter)
+        self.frames = FrameSync(self._reporter,
+                                max_future_ns=round(self._max_future * 1e9))
         self.view = MirrorWorldView(self._map_config, self._request_rejection,
                                     self._query_config, self._evidence)
         self.lifelong = LifelongState()
@@ -252,8 +255,10 @@ class NavigationNode(Node):
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_accepted,
             cancel_callback=self._on_action_cancel, callback_group=requests)
         # Inputs and answers advance the runner; the timer only serves its deadlines and
-        # starts accepted goals.
-        self.create_timer(0.05, self._advance, callback_group=loop)
+        # starts accepted goals. On the steady clock: with use_sim_time a node-clock timer
+        # stops with /clock, and a simulator waiting for the next action never ticks it.
+        self.create_timer(0.05, self._advance, callback_group=loop,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish_status(S.STATE_IDLE, "idle")
 
@@ -271,6 +276,7 @@ class NavigationNode(Node):
         self._reliable = declare(d, "reliable_sensors", False, "receive sensor streams "
                                  "reliably (reproducible runs) instead of best effort",
                                  read_only=True)
+        self._max_future = declare_max_future(d)
         self._map_frame = declare(d, "map_frame", "map", "frame of map and poses",
                                   read_only=True)
         resolution = declare(d, "map_resolution", 0.05, "the mapping node's cell size (m); "
@@ -335,6 +341,11 @@ class NavigationNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs -----------------------------------------------------------------------
+    def _clock_ns(self) -> int:
+        """The node's clock (/clock with use_sim_time): what input stamps are checked
+        against (0 before the first /clock)."""
+        return int(self.get_clock().now().nanoseconds)
+
     def _on_map(self, msg: OccupancyGrid) -> None:
         try:
             occ = msg_to_occupancy(msg)
@@ -362,14 +373,15 @@ class NavigationNode(Node):
     def _part(self, name: str, header: Header, apply: Callable[[], None]) -> None:
         """Apply a map / frontiers / memory publication unless the sync refuses it."""
         with self._lock:
-            if self.frames.add_part(name, stamp_to_ns(header.stamp)):
+            if self.frames.add_part(name, stamp_to_ns(header.stamp), self._clock_ns()):
                 apply()
             self._advance()
 
     def _on_detections(self, msg: Detections) -> None:
         detections = msg_to_detections(msg)
         with self._lock:
-            self.frames.add_detections(stamp_to_ns(msg.header.stamp), detections)
+            self.frames.add_detections(stamp_to_ns(msg.header.stamp), detections,
+                                       self._clock_ns())
             self._advance()
 
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -382,7 +394,7 @@ class NavigationNode(Node):
             self.drops.drop("bad_pose", str(err))
             return
         with self._lock:
-            self.frames.add_pose(stamp_to_ns(msg.header.stamp), pose)
+            self.frames.add_pose(stamp_to_ns(msg.header.stamp), pose, self._clock_ns())
             self._advance()
 
     def _on_rgb(self, msg: Image) -> None:
@@ -392,7 +404,7 @@ class NavigationNode(Node):
             self.drops.drop("bad_image", str(err))
             return
         with self._lock:
-            self.frames.add_rgb(stamp_to_ns(msg.header.stamp), rgb)
+            self.frames.add_rgb(stamp_to_ns(msg.header.stamp), rgb, self._clock_ns())
             self._advance()
 
     def _on_info(self, msg: CameraInfo) -> None:

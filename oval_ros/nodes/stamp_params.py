@@ -18,11 +18,17 @@ def declare_stamp_guard(node: Node) -> StampGuardConfig:
     (``/clock`` with use_sim_time, else the system clock); see :mod:`oval_ros.stamp_guard`.
     """
     return StampGuardConfig(
-        max_future=declare(node, "max_future_stamp", DEFAULTS.max_future,
-                           "frames stamped further ahead of the node's clock are refused (s)",
-                           0.001, 3600.0, read_only=True),
+        max_future=declare_max_future(node),
         max_backwards=declare(node, "max_backwards_stamp", DEFAULTS.max_backwards,
                               "a stamp further behind the newest frame means the source's time "
                               "began again: the frame synchroniser resets (s)", 0.001, 3600.0,
                               read_only=True),
     )
+
+
+def declare_max_future(node: Node) -> float:
+    """Declare ``max_future_stamp`` (s, read-only) alone, for a node that refuses future
+    stamps without a frame synchroniser to reset."""
+    return float(declare(node, "max_future_stamp", DEFAULTS.max_future,
+                         "inputs stamped further ahead of the node's clock are refused (s)",
+                         0.001, 3600.0, read_only=True))
