@@ -21,6 +21,8 @@
     # --- settable at runtime (validated), applied at once ---
     sync_timeout: 10.0            # wait this long for map/frontiers/memory of a frame (s)
     step_timeout: 30.0            # answer timeout of the action service and memory/query (s)
+    query_retry: 3.0              # memory/query resent when unanswered this long (s)
+    action_retry: 10.0            # unanswered action: a STOP (no-op) fetches the frame (s)
     # --- settable at runtime (validated), applied from the next goal ---
     a_d: 1.0                      # frontier score o_d + o_s + o_f (paper constants)
     a_s: 0.5

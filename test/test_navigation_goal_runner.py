@@ -281,6 +281,32 @@ def test_query_service_and_answer_timeouts() -> None:
     assert rig.tick(2.1) == Finish(Outcome.ERROR, "no answer from memory/query in time")
 
 
+def test_an_unanswered_query_is_sent_again_and_a_lost_action_followed_by_a_stop() -> None:
+    rig = Rig([Action.MOVE_FORWARD, Action.TURN_LEFT, Action.STOP])
+    rig.runner.reconfigure(RunnerConfig(sync_timeout=1.0, step_timeout=2.0, query_retry=0.5,
+                                        action_retry=0.8))
+    rig.frame(100)
+    assert rig.tick() == SendQuery("a cup", ())
+    assert rig.tick(0.4) is None
+    assert rig.tick(0.2) == SendQuery("a cup", ()), "a lost query is asked again"
+    assert rig.tick(0.1) is None and rig.runner.retries == 1
+    assert any("asking again [1]" in w for w in rig.log.warnings)
+    rig.runner.on_query_answer(TERMS)
+    assert rig.tick() == SendAction(Action.MOVE_FORWARD)
+    rig.runner.on_query_answer(TERMS)  # the first request's late answer: ignored
+    assert rig.tick(0.7) is None
+    # Never the action again: a STOP (not a step) learns where the robot is.
+    assert rig.tick(0.2) == SendAction(Action.STOP, counted=False)
+    assert rig.runner.steps == 1 and rig.runner.retries == 2
+    rig.answer(300)
+    rig.frame(300, x=0.25)
+    assert rig.tick() == SendAction(Action.TURN_LEFT), "the goal goes on from that frame"
+    # Nothing answers at all: a STOP every action_retry, the error at step_timeout.
+    assert rig.tick(0.9) == SendAction(Action.STOP, counted=False)
+    assert rig.tick(0.9) == SendAction(Action.STOP, counted=False)
+    assert rig.tick(0.3) == Finish(Outcome.ERROR, "no answer from sim/step in time")
+
+
 @pytest.mark.parametrize("waiting", ["query", "action", "frame"])
 def test_cancel_while_waiting_ends_the_goal_cancelled(waiting: str) -> None:
     rig = Rig([Action.MOVE_FORWARD, Action.STOP])

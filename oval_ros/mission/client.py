@@ -34,6 +34,9 @@ from sim_bridge.ground_truth import spl
 
 # Simulator instance ids are small; a larger one is a corrupt frame, not a count to size.
 MAX_INSTANCE_ID = 1_000_000
+# Idempotent requests (clear, reset, evaluate) unanswered this long are sent again (s):
+# longer than a loaded machine takes to reset a world, shorter than a DDS lease.
+IDEMPOTENT_RETRY_S = 10.0
 
 
 class MissionError(RuntimeError):
@@ -138,12 +141,29 @@ class MissionClient:
                 raise MissionError(f"timed out after {timeout:.0f} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
-    def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
-        """Call a service and return its response."""
+    def call(self, client: Any, request: Any, timeout: float = 60.0,
+             retry: float | None = None) -> Any:
+        """Call a service and return its response. With ``retry`` (s), an idempotent
+        request unanswered that long is withdrawn and sent again, until ``timeout``: a
+        request to a server that was killed and restarted is lost while DDS still lists
+        the dead one."""
         self.wait(client.service_is_ready, timeout, f"service {client.srv_name}")
-        future = client.call_async(request)
-        self.wait(future.done, timeout, f"an answer from {client.srv_name}")
-        return future.result()
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            attempt = deadline - time.monotonic()
+            if retry is not None:
+                attempt = min(attempt, retry)
+            try:
+                self.wait(future.done, max(attempt, 0.0), f"an answer from {client.srv_name}")
+                return future.result()
+            except MissionError:
+                client.remove_pending_request(future)
+                if time.monotonic() >= deadline:
+                    raise MissionError(f"timed out after {timeout:.0f} s waiting for an "
+                                       f"answer from {client.srv_name}") from None
+                self.node.get_logger().warn(f"no answer from {client.srv_name} in "
+                                            f"{retry:g} s; asking again")
 
     # Subscribers each stream must have before the first frame, or that frame is lost to
     # a node whose subscription is not matched yet (the streams are volatile).
@@ -179,7 +199,7 @@ class MissionClient:
         """A new episode group: empty map and memory, world loaded, robot at its start."""
         for client, request in ((self.clear_map, Trigger.Request()),
                                 (self.clear_memory, MemoryStore.Request())):
-            answer = self.call(client, request, timeout)
+            answer = self.call(client, request, timeout, IDEMPOTENT_RETRY_S)
             if not answer.success:
                 raise MissionError(f"{client.srv_name}: {answer.message}")
         self._reset(SimReset.Request(world_seed=world_seed, floor=floor), timeout)
@@ -191,7 +211,7 @@ class MissionClient:
         self._reset(SimReset.Request(keep_pose=True), timeout)
 
     def _reset(self, request: SimReset.Request, timeout: float) -> None:
-        answer = self.call(self.reset, request, timeout)
+        answer = self.call(self.reset, request, timeout, IDEMPOTENT_RETRY_S)
         if not answer.success:
             raise MissionError(f"sim/reset: {answer.message}")
         self.poses.clear()
@@ -201,7 +221,8 @@ class MissionClient:
         """Request one goal, wait for its end on the status topic, evaluate the STOP."""
         start = time.monotonic()
         if record.category is not None:
-            before = self.call(self.evaluate, EvaluateStop.Request(category=record.category))
+            before = self.call(self.evaluate, EvaluateStop.Request(category=record.category),
+                               retry=IDEMPOTENT_RETRY_S)
             record.shortest = before.geodesic_distance if before.success else math.inf
         answer = self.call(self.request, RequestGoal.Request(goal=record.goal, group=group))
         if not answer.accepted:
@@ -227,7 +248,8 @@ class MissionClient:
         self.executor.spin_once(timeout_sec=0.2)
         record.trajectory = [(m.pose.position.x, m.pose.position.y) for m in self.poses]
         if record.category is not None:
-            after = self.call(self.evaluate, EvaluateStop.Request(category=record.category))
+            after = self.call(self.evaluate, EvaluateStop.Request(category=record.category),
+                              retry=IDEMPOTENT_RETRY_S)
             record.travelled = after.path_length
             record.success = final.outcome == "stopped" and after.within_success_distance
             record.spl = (spl(record.success, record.shortest, record.travelled)

@@ -816,10 +816,12 @@ class FuzzGraph:
         pubs[topic].wait_for_all_acked(Duration(seconds=5.0))
         self._destroy(pubs)
 
-    def health(self, names: tuple[str, ...] | list[str], deep: bool | None = None
-               ) -> dict[str, str]:
+    def health(self, names: tuple[str, ...] | list[str], deep: bool | None = None,
+               stale_ok: bool = False) -> dict[str, str]:
         """Whether each named node still serves a valid request ('' = yes, else why);
-        ``deep`` overrides the graph's choice of navigation check."""
+        ``deep`` overrides the graph's choice of navigation check; ``stale_ok``: real
+        publications refused as stale during the deep check are no problem (after a
+        restart, the restarted node's first ones are older than those applied)."""
         problems: dict[str, str] = {}
         wanted = set(names)
         for name in wanted:
@@ -842,7 +844,7 @@ class FuzzGraph:
             if query is None or not query.success:
                 problems["memory"] = f"memory/query 'cup': {query}"
         if "navigation" in living:
-            self._navigation_health(problems, self.deep if deep is None else deep)
+            self._navigation_health(problems, self.deep if deep is None else deep, stale_ok)
         if "base_controller" in living:
             answer = self._check("base_controller/execute",
                                  SimStep.Request(action=SimStep.Request.TURN_LEFT))
@@ -890,7 +892,8 @@ class FuzzGraph:
     def _all_seen(self, stamp: int, topics: list[str]) -> bool:
         return all(stamp in self._seen[t] for t in topics)
 
-    def _navigation_health(self, problems: dict[str, str], deep: bool) -> None:
+    def _navigation_health(self, problems: dict[str, str], deep: bool,
+                           stale_ok: bool = False) -> None:
         """A goal is accepted (after cancelling any left running) and makes steps, and the
         real map, frontiers and memory of those steps are not refused as stale (which a
         publication stamped far ahead would make them)."""
@@ -932,7 +935,7 @@ class FuzzGraph:
                 status.steps < GOAL_STEPS):
             problems["navigation"] = (f"goal {goal_id} ended after {status.steps} steps: "
                                       f"{status.outcome} ({status.message})")
-        else:
+        elif not stale_ok:
             stale = STALE_PART.findall(self.nodes["navigation"].log_text(log_start))
             if stale:
                 problems["navigation"] = (f"{len(stale)} publications of the real "

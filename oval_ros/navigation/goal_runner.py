@@ -35,7 +35,14 @@ action } until STOP or the step budget. Rules of the wait:
   frames that will never come.
 
 Service answers (the query and every action) must come within ``step_timeout``; a cancel
-ends the goal at the next tick, whatever it waits for.
+ends the goal at the next tick, whatever it waits for. The query is sent again every
+``query_retry`` until then: a request to a memory node that was killed and restarted is
+lost while DDS still lists the dead server (until its lease runs out), and a query is
+idempotent. An action is never sent twice (the base may have moved): one unanswered for
+``action_retry`` is withdrawn and a STOP, a no-op, is sent every ``action_retry`` instead;
+its answer names the frame where the robot now is, and the goal goes on from there
+(whether or not the lost action was carried out). Nothing answered by ``step_timeout``
+after the action: the goal ends in an error.
 """
 
 from __future__ import annotations
@@ -280,14 +287,20 @@ class FrameSync:
 @dataclass(frozen=True)
 class RunnerConfig:
     """Timeouts of a goal (s): ``sync_timeout`` for the frame after an action,
-    ``step_timeout`` for each service answer, ``start_timeout`` for the query service."""
+    ``step_timeout`` for each service answer, ``start_timeout`` for the query service;
+    ``query_retry``: the query (idempotent) is sent again when unanswered this long;
+    ``action_retry``: an action unanswered this long is followed by a STOP (a no-op) that
+    fetches the frame where the robot now is."""
 
     sync_timeout: float = 10.0
     step_timeout: float = 30.0
     start_timeout: float = 5.0
+    query_retry: float = 3.0
+    action_retry: float = 10.0
 
     def __post_init__(self) -> None:
-        if not min(self.sync_timeout, self.step_timeout, self.start_timeout) > 0.0:
+        if not min(self.sync_timeout, self.step_timeout, self.start_timeout,
+                   self.query_retry, self.action_retry) > 0.0:
             raise ValueError("timeouts must be > 0 s")
 
 
@@ -404,6 +417,8 @@ class GoalRunner:
         self._cancel = False
         self._resync = False  # time went back: fetch a fresh frame before deciding
         self._counted = True  # whether the action in flight is one of the agent's
+        self._retry_at = math.inf  # when an unanswered query or action is followed up
+        self.retries = 0
 
     @property
     def agent(self) -> OvalAgent | None:
@@ -459,6 +474,7 @@ class GoalRunner:
         if self._phase is _Phase.WAITING_FOR_QUERY_SERVICE:
             if query_ready:
                 self._phase, self._deadline = _Phase.QUERYING, now + self.config.step_timeout
+                self._retry_at = now + self.config.query_retry
                 return SendQuery(self.text, self.synonyms)
             if now > self._deadline:
                 return self._finish(Outcome.ERROR, "memory/query is not available")
@@ -478,6 +494,8 @@ class GoalRunner:
                 what = ("memory/query" if self._phase is _Phase.QUERYING
                         else self._action_service)
                 return self._finish(Outcome.ERROR, f"no answer from {what} in time")
+            if now >= self._retry_at:
+                return self._retry(now)
             return None
         if isinstance(answer, QueryAnswer):
             return self._on_terms(answer, now)
@@ -488,6 +506,23 @@ class GoalRunner:
             self._collided = answer.collided
         self._sync_on(answer.stamp, now)
         return self._maybe_decide(now)
+
+    def _retry(self, now: float) -> Command:
+        """The query again, or a STOP after an unanswered action (the deadline stays)."""
+        self.retries += 1
+        if self._phase is _Phase.QUERYING:
+            self._retry_at = now + self.config.query_retry
+            self._reporter.warn(f"goal {self.goal_id}: no answer from memory/query in "
+                                f"{self.config.query_retry:g} s; asking again "
+                                f"[{self.retries}]")
+            return SendQuery(self.text, self.synonyms)
+        self._retry_at = now + self.config.action_retry
+        self._reporter.warn(f"goal {self.goal_id}: no answer from {self._action_service} in "
+                            f"{self.config.action_retry:g} s; sending a STOP (no-op) to learn "
+                            f"where the robot is [{self.retries}]")
+        self._counted = False  # the lost action's collision flag is unknown
+        self._collided = False
+        return SendAction(Action.STOP, counted=False)
 
     def _on_terms(self, answer: QueryAnswer, now: float) -> Command | None:
         if not answer.success:
@@ -558,6 +593,7 @@ class GoalRunner:
             self.steps += 1
         self._phase, self._want = _Phase.ACTING, None
         self._deadline = now + self.config.step_timeout
+        self._retry_at = now + self.config.action_retry
         return SendAction(action, counted)
 
     def _report_verifications(self) -> None:

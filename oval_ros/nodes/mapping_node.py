@@ -7,6 +7,7 @@ the stamp of the newest integrated frame, so a consumer knows which frame a map 
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -25,7 +26,13 @@ from oval_ros.mapping.frontiers import FrontierConfig, extract_frontiers
 from oval_ros.mapping.grid import GridLimitError
 from oval_ros.mapping.map_io import MapFileError, MapLimits, load_map, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import (
+    DropCounter,
+    declare,
+    guard_callback,
+    guard_service,
+    run_node,
+)
 from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
@@ -96,15 +103,17 @@ class MappingNode(Node):
         self._pub_explored = self.create_publisher(OccupancyGrid, "explored_area", qos.LATCHED)
         self._pub_frontiers = self.create_publisher(FrontierArray, "frontiers", qos.LATCHED)
         self._pub_markers = self.create_publisher(MarkerArray, "frontier_markers", qos.LATCHED)
-        self.create_subscription(Image, "camera/depth/image_raw",
-                                 lambda m: self._on_input("depth", m), sensor_qos)
-        self.create_subscription(CameraInfo, "camera/camera_info",
-                                 lambda m: self._on_input("info", m), sensor_qos)
-        self.create_subscription(PoseStamped, "camera/pose",
-                                 lambda m: self._on_input("pose", m), sensor_qos)
-        self.create_service(Trigger, "map/clear", self._on_clear)
-        self.create_service(MapFile, "map/save", self._on_save)
-        self.create_service(MapFile, "map/load", self._on_load)
+        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # checks miss is counted and dropped (or answered as failed), the node keeps running.
+        for stream, cls, topic in (("depth", Image, "camera/depth/image_raw"),
+                                   ("info", CameraInfo, "camera/camera_info"),
+                                   ("pose", PoseStamped, "camera/pose")):
+            self.create_subscription(cls, topic, guard_callback(
+                self.drops, topic, partial(self._on_input, stream)), sensor_qos)
+        for srv, name, callback in ((Trigger, "map/clear", self._on_clear),
+                                    (MapFile, "map/save", self._on_save),
+                                    (MapFile, "map/load", self._on_load)):
+            self.create_service(srv, name, guard_service(self.drops, name, callback))
 
     def _map_files(self) -> tuple[FileArea, MapLimits]:
         """The folder map/save and map/load are confined to, and what a loaded map may be."""

@@ -34,9 +34,16 @@ from oval_ros.memory.preprocess import LabelConfig
 from oval_ros.memory.query import QueryConfig
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import (
+    DropCounter,
+    declare,
+    guard_callback,
+    guard_service,
+    run_node,
+)
 from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
+    MAX_COORDINATE,
     ConversionError,
     camera_info_to_intrinsics,
     depth_to_metres,
@@ -174,14 +181,19 @@ class MemoryNode(Node):
             "info": (CameraInfo, "camera/camera_info"),
             "pose": (PoseStamped, "camera/pose"),
         }
+        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # checks miss is counted and dropped (or answered as failed), the node keeps running.
         for stream, (cls, topic) in topics.items():
-            self.create_subscription(cls, topic, self._collector(stream), sensor_qos)
-        self.create_service(QueryMemory, "memory/query", self._on_query)
-        self.create_service(RemoveMemoryEntry, "memory/remove", self._on_remove)
-        self.create_service(RejectMemoryEntry, "memory/reject", self._on_reject)
-        self.create_service(MemoryStoreSrv, "memory/save", self._on_save)
-        self.create_service(MemoryStoreSrv, "memory/load", self._on_load)
-        self.create_service(MemoryStoreSrv, "memory/clear", self._on_clear)
+            self.create_subscription(cls, topic, guard_callback(
+                self.drops, topic, self._collector(stream)), sensor_qos)
+        for srv, name, callback in (
+                (QueryMemory, "memory/query", self._on_query),
+                (RemoveMemoryEntry, "memory/remove", self._on_remove),
+                (RejectMemoryEntry, "memory/reject", self._on_reject),
+                (MemoryStoreSrv, "memory/save", self._on_save),
+                (MemoryStoreSrv, "memory/load", self._on_load),
+                (MemoryStoreSrv, "memory/clear", self._on_clear)):
+            self.create_service(srv, name, guard_service(self.drops, name, callback))
         self._publish()
         self.get_logger().info(
             f"memory ready: {len(self.store.entries())} entries of scene {scene!r} in {db_path}")
@@ -224,6 +236,11 @@ class MemoryNode(Node):
             detections = msg_to_detections(frame["detections"])
         except ConversionError as err:
             self.drops.drop("malformed", str(err))
+            return
+        if not np.all(np.abs(t_map_optical[:3, 3]) <= MAX_COORDINATE):
+            # Entries there could not be published: every subscriber refuses them.
+            self.drops.drop("far_pose", f"camera more than {MAX_COORDINATE:g} m from the "
+                            "map origin")
             return
         before = sum(self.store.dropped.values())
         stamp = frame["detections"].header.stamp

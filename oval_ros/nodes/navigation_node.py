@@ -84,7 +84,13 @@ from oval_ros.navigation.percept import TargetKind
 from oval_ros.navigation.verification import VerificationConfig
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.navigation.world_view import MirrorWorldView
-from oval_ros.nodes.common import DropCounter, declare, run_node
+from oval_ros.nodes.common import (
+    DropCounter,
+    declare,
+    guard_callback,
+    guard_service,
+    run_node,
+)
 from oval_ros.nodes.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
@@ -113,6 +119,11 @@ TUNABLE: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
      "frame (s; applies at once)", 0.1, 600.0),
     ("step_timeout", 30.0, "answer timeout of the action service and memory/query (s; "
      "applies at once)", 0.1, 600.0),
+    ("query_retry", 3.0, "memory/query is sent again when unanswered this long (s; "
+     "applies at once)", 0.1, 600.0),
+    ("action_retry", 10.0, "an action unanswered this long is followed by a STOP (no-op) "
+     "that fetches the current frame; actions are never resent (s; applies at once)",
+     0.1, 600.0),
     ("a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
     ("a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
     ("a_f", 1.0, "A_f, weight of the footprint term o_f", 0.0, 100.0),
@@ -136,13 +147,16 @@ TUNABLE: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
     ("verify_min_phi", 0.2, "STOP also needs phi >= this (0 = the paper's rule: S alone)",
      0.0, 1.0),
 )
-RUNTIME = {"sync_timeout", "step_timeout"}  # the others apply from the next goal
+# Applied at once; the others apply from the next goal.
+RUNTIME = {"sync_timeout", "step_timeout", "query_retry", "action_retry"}
 
 
 def runner_config(values: dict[str, Any]) -> RunnerConfig:
     """The goal runner's timeouts from parameter values."""
     return RunnerConfig(sync_timeout=float(values["sync_timeout"]),
-                        step_timeout=float(values["step_timeout"]))
+                        step_timeout=float(values["step_timeout"]),
+                        query_retry=float(values["query_retry"]),
+                        action_retry=float(values["action_retry"]))
 
 
 def agent_config(values: dict[str, Any], use_vision_endpoint: bool,
@@ -193,6 +207,9 @@ class _Goal:
     handle: ServerGoalHandle | None = None
     # Set to the FindObject result when the goal ends (awaited by the action's execute).
     done: Future = field(default_factory=Future)
+    # The memory/query and action requests in flight (a retry withdraws the unanswered).
+    query: Future | None = None
+    action: Future | None = None
 
 
 class NavigationNode(Node):
@@ -223,21 +240,20 @@ class NavigationNode(Node):
         loop = MutuallyExclusiveCallbackGroup()
         requests = MutuallyExclusiveCallbackGroup()
         sensor_qos = qos.sensor_subscription(self._reliable)
-        self.create_subscription(OccupancyGrid, "map", self._on_map, qos.LATCHED,
-                                 callback_group=loop)
-        self.create_subscription(FrontierArray, "frontiers", self._on_frontiers, qos.LATCHED,
-                                 callback_group=loop)
-        self.create_subscription(MemoryEntryArray, "memory/entries", self._on_entries,
-                                 qos.LATCHED, callback_group=loop)
-        self.create_subscription(Detections, "detections", self._on_detections, sensor_qos,
-                                 callback_group=loop)
-        self.create_subscription(PoseStamped, "camera/pose", self._on_pose, sensor_qos,
-                                 callback_group=loop)
-        self.create_subscription(CameraInfo, "camera/camera_info", self._on_info, sensor_qos,
-                                 callback_group=loop)
+        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # checks miss is counted and dropped (or answered as failed), the node keeps running.
+        inputs: list[tuple[type, str, Callable[[Any], None], Any]] = [
+            (OccupancyGrid, "map", self._on_map, qos.LATCHED),
+            (FrontierArray, "frontiers", self._on_frontiers, qos.LATCHED),
+            (MemoryEntryArray, "memory/entries", self._on_entries, qos.LATCHED),
+            (Detections, "detections", self._on_detections, sensor_qos),
+            (PoseStamped, "camera/pose", self._on_pose, sensor_qos),
+            (CameraInfo, "camera/camera_info", self._on_info, sensor_qos)]
         if self._use_vision_endpoint:
-            self.create_subscription(Image, "camera/color/image_raw", self._on_rgb, sensor_qos,
-                                     callback_group=loop)
+            inputs.append((Image, "camera/color/image_raw", self._on_rgb, sensor_qos))
+        for cls, topic, callback, profile in inputs:
+            self.create_subscription(cls, topic, guard_callback(self.drops, topic, callback),
+                                     profile, callback_group=loop)
         self._step = self.create_client(SimStep, self._action_service, callback_group=loop)
         self._query = self.create_client(QueryMemory, "memory/query", callback_group=loop)
         self._reject = self.create_client(RejectMemoryEntry, "memory/reject",
@@ -246,10 +262,10 @@ class NavigationNode(Node):
                                                  qos.LATCHED)
         self._pub_markers = self.create_publisher(MarkerArray, "navigation/markers",
                                                   qos.LATCHED)
-        self.create_service(RequestGoal, "navigation/request_goal", self._on_request,
-                            callback_group=requests)
-        self.create_service(Trigger, "navigation/cancel", self._on_cancel,
-                            callback_group=requests)
+        self.create_service(RequestGoal, "navigation/request_goal", guard_service(
+            self.drops, "navigation/request_goal", self._on_request), callback_group=requests)
+        self.create_service(Trigger, "navigation/cancel", guard_service(
+            self.drops, "navigation/cancel", self._on_cancel), callback_group=requests)
         self._action_server = ActionServer(
             self, FindObject, "navigation/find_object", self._execute,
             goal_callback=self._on_action_goal, handle_accepted_callback=self._on_accepted,
@@ -257,7 +273,8 @@ class NavigationNode(Node):
         # Inputs and answers advance the runner; the timer only serves its deadlines and
         # starts accepted goals. On the steady clock: with use_sim_time a node-clock timer
         # stops with /clock, and a simulator waiting for the next action never ticks it.
-        self.create_timer(0.05, self._advance, callback_group=loop,
+        self.create_timer(0.05, guard_callback(self.drops, "goal timer", self._advance),
+                          callback_group=loop,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._publish_status(S.STATE_IDLE, "idle")
@@ -540,12 +557,19 @@ class NavigationNode(Node):
     def _execute_command(self, goal: _Goal, command: Command) -> None:
         runner = goal.runner
         if isinstance(command, SendQuery):
-            future = self._query.call_async(QueryMemory.Request(
+            if goal.query is not None and not goal.query.done():
+                self._query.remove_pending_request(goal.query)  # a retry: never answered
+            future = goal.query = self._query.call_async(QueryMemory.Request(
                 goal=command.goal, synonyms=list(command.synonyms)))
-            future.add_done_callback(partial(self._on_query_done, runner))
+            future.add_done_callback(guard_callback(
+                self.drops, "memory/query answer", partial(self._on_query_done, runner)))
         elif isinstance(command, SendAction):
-            future = self._step.call_async(SimStep.Request(action=int(command.action)))
-            future.add_done_callback(partial(self._on_step_done, runner))
+            if goal.action is not None and not goal.action.done():
+                self._step.remove_pending_request(goal.action)  # lost: its answer is ignored
+            future = goal.action = self._step.call_async(
+                SimStep.Request(action=int(command.action)))
+            future.add_done_callback(guard_callback(
+                self.drops, "action answer", partial(self._on_step_done, runner)))
             if command.counted:
                 self._publish_status(self._state_of(runner), "", goal)
         elif isinstance(command, Finish):
