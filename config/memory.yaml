@@ -29,6 +29,7 @@
     db_path: ""                   # "" = $ROS_HOME/oval/memory.sqlite
     scene_key: default            # scene/floor group loaded at start-up
     map_frame: map                # frame of entry positions
+    snapshot_period: 1.0          # whole memory on memory/entries at most this often (s)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0         # frames further ahead of the node clock are refused (s)
     max_backwards_stamp: 1.0      # further back than the newest frame = restart: resync (s)

@@ -49,6 +49,13 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
+# Incremental updates (memory/changes): reliable and in order; volatile, since a late
+# subscriber starts from the latched snapshot; a history deep enough that a slow subscriber
+# does not miss changes between two snapshots (a gap waits for the next snapshot).
+CHANGES = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=64, reliability=ReliabilityPolicy.RELIABLE
+)
+
 # Commands and events that must not be lost (discrete actions).
 COMMANDS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE

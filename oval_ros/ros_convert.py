@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from oval_interfaces.msg import Detection as DetectionMsg
 from oval_interfaces.msg import Detections as DetectionsMsg
 from oval_interfaces.msg import Frontier as FrontierMsg
-from oval_interfaces.msg import FrontierArray
+from oval_interfaces.msg import FrontierArray, MemoryEntryArray
 from oval_interfaces.msg import MemoryEntry as MemoryEntryMsg
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
 from std_msgs.msg import Header
@@ -30,6 +30,7 @@ from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.map_io import MapLimits
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.memory.entry import MemoryEntry
+from oval_ros.memory.feed import MemoryUpdate
 
 # encoding -> (numpy dtype, channels)
 _ENCODINGS: dict[str, tuple[type, int]] = {
@@ -353,6 +354,29 @@ def entry_to_msg(entry: MemoryEntry, bins: tuple[int, int, int]) -> MemoryEntryM
         labels=list(entry.labels), label_weights=[float(w) for w in entry.labels.values()],
         rejections=int(entry.rejections), extent=float(entry.extent),
     )
+
+
+def update_to_msg(update: MemoryUpdate, header: Header, bins: tuple[int, int, int]
+                  ) -> MemoryEntryArray:
+    """Core memory update -> oval_interfaces/MemoryEntryArray (snapshot or change)."""
+    return MemoryEntryArray(
+        header=header, session=int(update.session), revision=int(update.revision),
+        full=bool(update.full), entries=[entry_to_msg(e, bins) for e in update.entries],
+        removed_ids=[int(i) for i in update.removed])
+
+
+def msg_to_update(msg: MemoryEntryArray) -> tuple[MemoryUpdate, list[str]]:
+    """oval_interfaces/MemoryEntryArray -> core update, and why each entry left out was
+    malformed (a malformed entry does not void the rest)."""
+    entries, errors = [], []
+    for e in msg.entries:
+        try:
+            entries.append(msg_to_entry(e))
+        except ConversionError as err:
+            errors.append(str(err))
+    return MemoryUpdate(int(msg.session), int(msg.revision), bool(msg.full),
+                        stamp_to_ns(msg.header.stamp), tuple(entries),
+                        tuple(int(i) for i in msg.removed_ids)), errors
 
 
 def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:

@@ -257,3 +257,22 @@ def test_clear_scene_without_database(store: MemoryStore) -> None:
     assert store.clear_scene() == 1 and store.entries() == []
     with pytest.raises(RuntimeError):
         store.save_scene()
+
+
+def test_change_journal_lists_what_changed_since_it_was_taken(store: MemoryStore) -> None:
+    first = store.take_changes()
+    assert first.reset and first.changed == () and first.removed == ()
+    rgb, depth = frame(texture(1))
+    store.insert_detections(rgb, depth, K, cam(), [Detection("cup", 0.9, CENTRE_BOX),
+                                                   Detection("desk", 0.9, CENTRE_BOX)], 1.0)
+    inserted = store.take_changes()
+    assert not inserted.reset and [e.id for e in inserted.changed] == [1, 2]
+    assert store.take_changes() == type(inserted)(False, (), ())  # nothing since
+    store.insert_detections(rgb, depth, K, cam(), [Detection("cup", 0.9, CENTRE_BOX)], 2.0)
+    assert store.reject(2, "desk") == ["desk"]
+    store.remove(1)
+    changes = store.take_changes()
+    assert [e.id for e in changes.changed] == [2] and changes.removed == (1,)
+    store.clear_scene()
+    cleared = store.take_changes()
+    assert cleared.reset and cleared.changed == ()

@@ -171,11 +171,13 @@ def test_lost_frame_uses_the_next_complete_newer_frame_after_the_timeout() -> No
     assert rig.agent.percepts[-1].x == 0.5 and rig.log.reasons() == ["lost_frame"]
 
 
-def test_lost_frame_with_nothing_newer_ends_the_goal_in_an_error() -> None:
+def test_lost_frame_with_nothing_newer_fetches_one_then_ends_the_goal_in_an_error() -> None:
     rig = Rig([Action.MOVE_FORWARD, Action.STOP])
     rig.frame(100)
     rig.start()
     rig.answer(200)
+    assert rig.tick(1.1) == SendAction(Action.STOP, counted=False), "a fresh frame, once"
+    rig.answer(300)
     finish = rig.tick(1.1)
     assert isinstance(finish, Finish) and finish.outcome is Outcome.ERROR
     assert "never arrived" in finish.message and len(rig.agent.percepts) == 1
@@ -212,7 +214,11 @@ def test_stale_frames_and_parts_are_refused_and_never_decided_on() -> None:
     assert not rig.frames.add_part("map", 150 * MS)
     assert rig.frames.add_part("map", 200 * MS), "the same stamp again is not older"
     assert rig.log.reasons() == ["stale_frame"] * 3
-    finish = rig.tick(1.1)  # frame 300 never comes: the old ones are not used instead
+    # Frame 300 never comes: the old ones are not used instead (a STOP asks for a fresh
+    # one, which never comes either).
+    assert rig.tick(1.1) == SendAction(Action.STOP, counted=False)
+    rig.answer(400)
+    finish = rig.tick(1.1)
     assert isinstance(finish, Finish) and finish.outcome is Outcome.ERROR
     assert all(p.x != 7.0 for p in rig.agent.percepts)
 

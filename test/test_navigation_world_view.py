@@ -13,7 +13,7 @@ from oval_ros.mapping.frontiers import FrontierConfig
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.planner import plan_path
 from oval_ros.memory.store import MemoryStore
-from oval_ros.navigation.world_view import InProcessWorldView, frontiers_of
+from oval_ros.navigation.world_view import InProcessWorldView, MirrorWorldView, frontiers_of
 from sim_bridge.simulator import SimConfig, Simulator
 from sim_bridge.world_generator import small_world
 
@@ -67,3 +67,37 @@ def test_candidates_use_the_word_boundary_query_and_rejection() -> None:
     assert view.candidates(["cup", "mug"]) == []
     rejected = memory.get(found[0].id)
     assert rejected is not None and rejected.labels == {} and rejected.rejections == 1
+
+
+def test_the_mirror_follows_changes_as_it_follows_snapshots() -> None:
+    memory = MemoryStore()
+    k = CameraIntrinsics.from_hfov(160, 120, math.radians(79.0))
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    depth = np.full((120, 160), 2.0, np.float32)
+
+    def see(x: float, dets: list[Detection]) -> None:
+        memory.insert_detections(rgb, depth, k, camera_pose_matrix(x, 0.0, 0.0, 0.88, 0.0),
+                                 dets, x)
+
+    by_changes = MirrorWorldView(ObstacleMapConfig())
+    by_snapshots = MirrorWorldView(ObstacleMapConfig())
+    memory.take_changes()
+    see(0.0, [Detection("red mug", 0.9, (70, 50, 90, 70)),
+              Detection("chair", 0.9, (0, 0, 40, 40))])
+    see(0.0, [Detection("cup", 0.9, (70, 50, 90, 70))])  # merges into the mug
+    see(4.0, [Detection("cup", 0.9, (70, 50, 90, 70))])  # another cup
+    for step in range(3):
+        if step == 1:
+            memory.remove(2)
+        if step == 2:
+            memory.reject(1, "cup", ["mug"])
+        changes = memory.take_changes()
+        by_changes.update_entries(changes.changed, changes.removed)
+        by_snapshots.set_entries(memory.entries())
+
+        def seen(view: MirrorWorldView) -> list[tuple[int, str, float]]:
+            return [(c.id, c.label, c.share) for c in view.candidates(["cup", "mug"])]
+        assert seen(by_changes) == seen(by_snapshots)
+        assert sorted(by_changes.remembered_objects()) == sorted(
+            by_snapshots.remembered_objects())
+    assert [c.id for c in by_changes.candidates(["cup", "mug"])] == [3]

@@ -97,17 +97,20 @@ def test_future_stamps_are_refused_and_a_time_restart_resyncs(
                      "-p", "use_embedding:=false", "-p", "use_wordnet:=false"], "memory")
     feeder = Feeder(probe, sim_time)
     maps: list[OccupancyGrid] = []
-    entries: list[MemoryEntryArray] = []
+    entries: list[MemoryEntryArray] = []  # snapshots
+    changes: list[MemoryEntryArray] = []  # one per integrated frame
     probe.node.create_subscription(OccupancyGrid, "map", maps.append, qos.LATCHED)
     probe.node.create_subscription(MemoryEntryArray, "memory/entries", entries.append,
                                    qos.LATCHED)
+    probe.node.create_subscription(MemoryEntryArray, "memory/changes", changes.append,
+                                   qos.CHANGES)
     assert probe.wait(feeder.matched, 30), processes.log_text("memory")
 
     def map_stamps() -> set[int]:
         return {stamp_to_ns(m.header.stamp) for m in maps}
 
     def entry_stamps() -> set[int]:
-        return {stamp_to_ns(m.header.stamp) for m in entries if m.entries}
+        return {stamp_to_ns(m.header.stamp) for m in changes}
 
     def both_integrated(stamp_ns: int) -> bool:
         return stamp_ns in map_stamps() and stamp_ns in entry_stamps()
@@ -158,6 +161,8 @@ def test_future_stamps_are_refused_and_a_time_restart_resyncs(
     assert logged("time went back from")
     second = feeder.send(RESTART + 0.25)
     assert probe.wait(lambda: both_integrated(second), 20)
+    assert probe.wait(lambda: bool(entries) and stamp_to_ns(entries[-1].header.stamp) == second,
+                      10), "the snapshot follows within snapshot_period"
     assert [e.label for e in entries[-1].entries] == ["grey couch"]
     codes = processes.stop_all()
     assert codes == {"mapping": 0, "memory": 0}, codes

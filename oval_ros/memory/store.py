@@ -132,6 +132,20 @@ def clip_box(box: Box, width: int, height: int) -> Box:
             min(max(box[2], 0), width), min(max(box[3], 0), height))
 
 
+@dataclass(frozen=True)
+class MemoryChanges:
+    """What changed in a store since the last :meth:`MemoryStore.take_changes`.
+
+    ``reset``: the whole memory was replaced (a scene loaded or cleared): ``changed`` then
+    holds every entry and ``removed`` is empty. Otherwise ``changed`` holds the entries
+    inserted or updated (by id) and ``removed`` the ids that are gone.
+    """
+
+    reset: bool
+    changed: tuple[MemoryEntry, ...]
+    removed: tuple[int, ...]
+
+
 class MemoryStore:
     """The memory model C = {S_i, I_i, X_i, H_i, C_i} of one scene/floor key."""
 
@@ -151,6 +165,11 @@ class MemoryStore:
         self._index = LabelIndex()
         self._grid = SpatialGrid()
         self._max_extent = 0.0
+        # The change journal (take_changes): ids inserted or updated, ids removed, and
+        # whether the whole memory was replaced since it was last taken.
+        self._changed: set[int] = set()
+        self._removed: set[int] = set()
+        self._reset = True
         self._next_id = self.db.next_id() if self.db else 1
         self.scene_key = scene_key
         self.load_scene(scene_key)
@@ -189,6 +208,25 @@ class MemoryStore:
             self.db.close()
 
     # --- entries ------------------------------------------------------------------------
+    def take_changes(self) -> MemoryChanges:
+        """The changes since the last call (the first call: a reset), journal emptied."""
+        if self._reset:
+            changes = MemoryChanges(True, tuple(self.entries()), ())
+        else:
+            changes = MemoryChanges(
+                False, tuple(self._entries[i] for i in sorted(self._changed)),
+                tuple(sorted(self._removed)))
+        self._changed, self._removed, self._reset = set(), set(), False
+        return changes
+
+    def _touch(self, entry_id: int) -> None:
+        self._changed.add(entry_id)
+        self._removed.discard(entry_id)
+
+    def _gone(self, entry_id: int) -> None:
+        self._changed.discard(entry_id)
+        self._removed.add(entry_id)
+
     def entries(self) -> list[MemoryEntry]:
         """The current scene's entries, by id."""
         return [self._entries[i] for i in sorted(self._entries)]
@@ -209,6 +247,7 @@ class MemoryStore:
             return False
         self._index.remove_entry(entry)
         self._grid.remove(entry_id)
+        self._gone(entry_id)
         if self.db:
             self.db.delete(entry_id)
         return True
@@ -225,6 +264,7 @@ class MemoryStore:
         discounted = sorted(names & set(entry.labels))
         for label in reject_terms(entry, discounted, self.config.evidence):
             self._index.remove(entry_id, label)
+        self._touch(entry_id)
         if self.db:
             self.db.update(entry, 0)
         return discounted
@@ -246,16 +286,19 @@ class MemoryStore:
         self._entries[entry.id] = entry
         self._index.add_entry(entry)
         self._place(entry)
+        self._touch(entry.id)
 
     def _place(self, entry: MemoryEntry) -> None:
         self._grid.put(entry.id, float(entry.position[0]), float(entry.position[1]))
         self._max_extent = max(self._max_extent, entry.extent)
+        self._touch(entry.id)
 
     def _forget_all(self) -> None:
         self._entries.clear()
         self._index = LabelIndex()
         self._grid.clear()
         self._max_extent = 0.0
+        self._changed, self._removed, self._reset = set(), set(), True
 
     # --- insertion ------------------------------------------------------------------------
     def insert_detections(
@@ -423,6 +466,7 @@ class MemoryStore:
                 self._entries.pop(e.id)
                 self._index.remove_entry(e)
                 self._grid.remove(e.id)
+                self._gone(e.id)
                 if self.db:
                     self.db.delete(e.id)
                 absorbed.append(e.id)

@@ -29,7 +29,14 @@ from visualization_msgs.msg import MarkerArray
 from oval_ros import qos
 from oval_ros.benchmark.memory_quality import seen_pixels
 from oval_ros.mapping.obstacle_map import OccupancyExport
-from oval_ros.ros_convert import ConversionError, image_to_numpy, msg_to_occupancy, stamp_to_ns
+from oval_ros.memory.feed import MemoryFeed
+from oval_ros.ros_convert import (
+    ConversionError,
+    image_to_numpy,
+    msg_to_occupancy,
+    msg_to_update,
+    stamp_to_ns,
+)
 from sim_bridge.ground_truth import spl
 
 # Simulator instance ids are small; a larger one is a corrupt frame, not a count to size.
@@ -86,7 +93,7 @@ class MissionClient:
         self.status: list[NavigationStatus] = []
         self.maps: list[OccupancyGrid] = []
         self.frontiers: list[FrontierArray] = []
-        self.entries: list[MemoryEntryArray] = []
+        self.memory = MemoryFeed()  # the memory as of its newest frame
         self.poses: list[PoseStamped] = []
         self.markers: list[MarkerArray] = []
         n.create_subscription(NavigationStatus, "navigation/status", self.status.append,
@@ -94,8 +101,9 @@ class MissionClient:
         n.create_subscription(OccupancyGrid, "map", self._keep_last(self.maps), qos.LATCHED)
         n.create_subscription(FrontierArray, "frontiers", self._keep_last(self.frontiers),
                               qos.LATCHED)
-        n.create_subscription(MemoryEntryArray, "memory/entries", self._keep_last(self.entries),
-                              qos.LATCHED)
+        for topic, profile in (("memory/entries", qos.LATCHED),
+                               ("memory/changes", qos.CHANGES)):
+            n.create_subscription(MemoryEntryArray, topic, self._on_memory, profile)
         n.create_subscription(MarkerArray, "navigation/markers", self._keep_last(self.markers),
                               qos.LATCHED)
         n.create_subscription(PoseStamped, "pose", self.poses.append, qos.SENSOR_SUB_RELIABLE)
@@ -110,6 +118,9 @@ class MissionClient:
         self.cancel = n.create_client(Trigger, "navigation/cancel")
         self.clear_map = n.create_client(Trigger, "map/clear")
         self.clear_memory = n.create_client(MemoryStore, "memory/clear")
+
+    def _on_memory(self, msg: MemoryEntryArray) -> None:
+        self.memory.offer(msg_to_update(msg)[0])
 
     def _on_segmentation(self, msg: Image) -> None:
         try:
@@ -191,8 +202,9 @@ class MissionClient:
     def wait_frame(self, stamp_ns: int, timeout: float) -> None:
         """Map, frontiers and memory have integrated the frame of ``stamp_ns``."""
         def caught_up() -> bool:
-            return all(box and stamp_to_ns(box[-1].header.stamp) >= stamp_ns
-                       for box in (self.maps, self.frontiers, self.entries))
+            return self.memory.stamp >= stamp_ns and all(
+                box and stamp_to_ns(box[-1].header.stamp) >= stamp_ns
+                for box in (self.maps, self.frontiers))
         self.wait(caught_up, timeout, "map, frontiers and memory of the start frame")
 
     def start_group(self, world_seed: int, floor: int, timeout: float) -> None:
@@ -263,15 +275,13 @@ class MissionClient:
         if self.frontiers:
             record.frontiers = [(f.position.x, f.position.y)
                                 for f in self.frontiers[-1].frontiers]
-        if self.entries:
+        if self.memory.synced:
             record.entries = [
                 {"id": int(e.id), "label": e.label, "confidence": float(e.confidence),
-                 "position": [e.position.x, e.position.y, e.position.z],
-                 "labels": dict(zip(e.labels, (float(w) for w in e.label_weights),
-                                    strict=False)),
+                 "position": [float(v) for v in e.position], "labels": dict(e.labels),
                  "extent": float(e.extent), "rejections": int(e.rejections),
                  "observations": int(e.observations), "scene_key": e.scene_key}
-                for e in self.entries[-1].entries
+                for e in (self.memory.entries[i] for i in sorted(self.memory.entries))
             ]
         for array in self.markers:
             for m in array.markers:

@@ -104,6 +104,8 @@ WORLD_SEED = 0
 # The fuzz frames' camera: small (cheap to integrate) but a real pinhole.
 FRAME = CameraIntrinsics.from_hfov(64, 48, math.radians(79.0))
 CAMERA_FRAME, MAP_FRAME = "camera_color_optical_frame", "map"
+# The session of the memory node the fuzz pretends to be (the real one is random).
+FUZZ_SESSION = 12345
 DROPPED = re.compile(r"dropped input \(([^)]+)\)")
 # The navigation's refusal of a map / frontiers / memory publication older than one taken.
 STALE_PART = re.compile(r"dropped input \(stale_frame\): (map|frontiers|memory) of frame")
@@ -154,6 +156,7 @@ TARGETS: tuple[Target, ...] = (
     Target("map", "topic", ("navigation",)),
     Target("frontiers", "topic", ("navigation",)),
     Target("memory/entries", "topic", ("navigation",)),
+    Target("memory/changes", "topic", ("navigation",)),
     Target("odom", "topic", ("base_controller",)),
     Target("/drive/cmd_vel", "topic", ("sim_drive",)),
     Target("sim/step", "service", ("sim_bridge",)),
@@ -191,11 +194,12 @@ FRAME_SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     "detections": ("memory", "navigation"),
 }
 # Topics the probe subscribes to itself (its checks read them).
-PROBE_TOPICS = ("detections", "map", "memory/entries", "sim/segmentation_classes")
+PROBE_TOPICS = ("detections", "map", "memory/changes", "sim/segmentation_classes")
 TOPIC_TYPES: dict[str, tuple[type, QoSProfile]] = {
     "sim/segmentation_classes": (SegmentationClasses, qos.LATCHED),
     "map": (OccupancyGrid, qos.LATCHED), "frontiers": (FrontierArray, qos.LATCHED),
     "memory/entries": (MemoryEntryArray, qos.LATCHED),
+    "memory/changes": (MemoryEntryArray, qos.CHANGES),
     "odom": (Odometry, qos.SENSOR_PUB), "/drive/cmd_vel": (Twist, qos.COMMANDS),
 }
 SERVICE_TYPES: dict[str, Any] = {
@@ -331,7 +335,7 @@ def topic_message(topic: str, stamp_ns: int) -> Any:
         return frontiers_to_msg([Frontier(i, (0.5 * i, 1.0), 20 + i,
                                           np.zeros((0, 2), dtype=np.int64))
                                  for i in range(3)], header)
-    if topic == "memory/entries":
+    if topic in ("memory/entries", "memory/changes"):
         entries = [MemoryEntryMsg(id=i + 1, label=label, labels=[label], label_weights=[1.0],
                                   confidence=0.6, extent=0.3, histogram=[1.0 / 256] * 256,
                                   histogram_bins=[8, 8, 4], crop_count=1, observations=2,
@@ -340,7 +344,10 @@ def topic_message(topic: str, stamp_ns: int) -> Any:
         for i, e in enumerate(entries):
             e.position.x, e.position.y, e.position.z = 1.0 + i, 2.0, 0.8
             e.first_seen = e.last_seen = header.stamp
-        return MemoryEntryArray(header=header, entries=entries)
+        # A snapshot of a memory node's session, or the change after it.
+        full = topic == "memory/entries"
+        return MemoryEntryArray(header=header, session=FUZZ_SESSION, revision=1 + (not full),
+                                full=full, entries=entries, removed_ids=[] if full else [7])
     if topic == "odom":
         msg = Odometry(header=Header(stamp=header.stamp, frame_id="odom"),
                        child_frame_id="base_link")
@@ -447,7 +454,7 @@ class FuzzGraph:
         self._clock_ns = 0  # the simulator's newest /clock (its frames' time)
         self.classes: SegmentationClasses | None = None
         self._seen: dict[str, set[int]] = {"detections": set(), "map": set(),
-                                           "memory/entries": set()}
+                                           "memory/changes": set()}
         self._drive_odom = 0
         self.status: NavigationStatus | None = None
 
@@ -498,8 +505,8 @@ class FuzzGraph:
                               qos.SENSOR_SUB_RELIABLE)
         n.create_subscription(OccupancyGrid, "map", lambda m: self._saw("map", m),
                               qos.LATCHED)
-        n.create_subscription(MemoryEntryArray, "memory/entries",
-                              lambda m: self._saw("memory/entries", m), qos.LATCHED)
+        n.create_subscription(MemoryEntryArray, "memory/changes",
+                              lambda m: self._saw("memory/changes", m), qos.CHANGES)
         n.create_subscription(Odometry, "/drive/odom", self._on_drive_odom, qos.SENSOR_SUB)
         n.create_subscription(NavigationStatus, "navigation/status", self._on_status,
                               qos.LATCHED)
@@ -868,7 +875,7 @@ class FuzzGraph:
             for n in names:
                 problems.setdefault(n, "sim_bridge is down: no frame to check with")
             return
-        outputs = {"auto_labeller": "detections", "mapping": "map", "memory": "memory/entries"}
+        outputs = {"auto_labeller": "detections", "mapping": "map", "memory": "memory/changes"}
         waiting = {n: outputs[n] for n in names if n in outputs and n not in problems}
         stamps: list[int] = []
         for _ in range(FRAME_STEPS):

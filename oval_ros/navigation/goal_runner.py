@@ -22,7 +22,8 @@ action } until STOP or the step budget. Rules of the wait:
 - **Late** (``sync_timeout`` passed, the frame is there, some of map / frontiers / memory
   are not): decide on what arrived (counted ``late_frame``).
 - **Lost** (``sync_timeout`` passed, the frame's detections or pose never came): use the
-  next complete newer frame (counted ``lost_frame``); none: the goal ends in an error.
+  next complete newer frame (counted ``lost_frame``); none: a STOP (a no-op) fetches a fresh
+  frame, and if that one is lost too, the goal ends in an error.
 - **Never older than the last answer:** the stamp the last action's answer reported (or
   the frame decided on last, if newer) is a floor. Detections, poses and images stamped
   before it are refused (counted ``stale_frame``; ones taken while the action ran, between
@@ -184,6 +185,11 @@ class FrameSync:
             return False
         self._parts[name] = stamp
         return True
+
+    def plausible(self, stamp: int, clock_ns: int, what: str) -> bool:
+        """False (refused, counted "future_stamp") for an input stamped too far ahead of
+        the clock: for what the adapter must check before taking it in."""
+        return not self._ahead(stamp, clock_ns, what)
 
     def set_camera(self, width: int, height: int) -> None:
         """The camera's image size (from camera_info)."""
@@ -417,6 +423,7 @@ class GoalRunner:
         self._cancel = False
         self._resync = False  # time went back: fetch a fresh frame before deciding
         self._counted = True  # whether the action in flight is one of the agent's
+        self._refetched = False  # a STOP fetched a fresh frame for a lost one
         self._retry_at = math.inf  # when an unanswered query or action is followed up
         self.retries = 0
 
@@ -560,6 +567,13 @@ class GoalRunner:
                 return self._finish(Outcome.ERROR, "no valid camera/camera_info received")
             if not frames.complete(stamp):
                 newer = frames.next_complete_after(stamp)
+                if newer is None and not self._refetched:
+                    # A camera drops frames and a restarted node loses some: ask for a
+                    # fresh one (a STOP is a no-op) before giving up.
+                    self._refetched = True
+                    self._reporter.drop("lost_frame", f"frame {_s(stamp)} lost and none "
+                                        "newer; fetching a fresh one with a STOP")
+                    return self._send(Action.STOP, now, counted=False)
                 if newer is None:
                     return self._finish(Outcome.ERROR, f"frame {_s(stamp)} never arrived; "
                                         "are the camera, auto_labeller, mapping and memory "
@@ -573,6 +587,7 @@ class GoalRunner:
                                     f"{_s(stamp)}; deciding on what arrived")
         percept = frames.percept(stamp, self._collided)
         frames.decided_on(stamp)
+        self._refetched = False
         if self._last_xy is not None:
             self.path_length += math.hypot(percept.x - self._last_xy[0],
                                            percept.y - self._last_xy[1])

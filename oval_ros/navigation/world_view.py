@@ -10,7 +10,7 @@ whenever the map's content does (the path follower rechecks its path then).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
 
 from oval_ros.mapping.frontiers import Frontier, FrontierConfig, extract_frontiers
@@ -168,11 +168,30 @@ class MirrorWorldView:
         self._index = LabelIndex()
         for e in self._entries.values():
             self._index.add_entry(e)
-        for entry_id, requested in self._rejections.items():
+        self._reapply_rejections(self._entries)
+
+    def update_entries(self, changed: Sequence[MemoryEntry], removed: Sequence[int]) -> None:
+        """Apply one change of the memory: entries inserted or updated, ids removed (work
+        in proportion to the change, not to the memory)."""
+        for entry_id in removed:
+            gone = self._entries.pop(entry_id, None)
+            if gone is not None:
+                self._index.remove_entry(gone)
+        for e in changed:
+            old = self._entries.get(e.id)
+            if old is not None:
+                self._index.remove_entry(old)
+            self._entries[e.id] = e
+            self._index.add_entry(e)
+        self._reapply_rejections([e.id for e in changed])
+
+    def _reapply_rejections(self, ids: Iterable[int]) -> None:
+        """Rejections requested but not yet counted by the memory, on these entries."""
+        for entry_id in ids:
             entry = self._entries.get(entry_id)
             if entry is None:
                 continue
-            for count, terms in requested:
+            for count, terms in self._rejections.get(entry_id, []):
                 if entry.rejections < count:
                     self._apply_rejection(entry, terms)
 

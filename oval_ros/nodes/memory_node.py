@@ -8,6 +8,7 @@ published (latched) with that frame's stamp, so a consumer knows which frame it 
 from __future__ import annotations
 
 import os
+import secrets
 import sqlite3
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detections, MemoryEntryArray
 from oval_interfaces.srv import MemoryStore as MemoryStoreSrv
 from oval_interfaces.srv import QueryMemory, RejectMemoryEntry, RemoveMemoryEntry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import ColorRGBA, Header
@@ -29,6 +31,7 @@ from oval_ros.goals.resolution import GoalResolver
 from oval_ros.memory.descriptors import DescriptorConfig
 from oval_ros.memory.entry import EntryConfig, EvidenceConfig
 from oval_ros.memory.features import FeatureConfig
+from oval_ros.memory.feed import MemoryUpdate
 from oval_ros.memory.matching import AssociationConfig, AssociationMode, MatchConfig
 from oval_ros.memory.preprocess import LabelConfig
 from oval_ros.memory.query import QueryConfig
@@ -52,6 +55,7 @@ from oval_ros.ros_convert import (
     msg_to_detections,
     pose_to_matrix,
     stamp_to_ns,
+    update_to_msg,
 )
 from oval_ros.stamp_guard import StampGuard
 from oval_ros.sync import StampSynchronizer
@@ -171,8 +175,22 @@ class MemoryNode(Node):
         # Stamp of the newest processed frame; zero until the first one (nothing seen yet).
         self._last_stamp = Time()
 
+        # Changes per frame; the whole memory (and its markers) at most every
+        # snapshot_period: building and sending every entry with its histogram on each frame
+        # made a step's cost grow with the memory.
+        self._session = secrets.randbits(63)  # identity of this process, not an input
+        self._revision = 0
+        self._snapshot_due = False
         self._pub_entries = self.create_publisher(MemoryEntryArray, "memory/entries",
                                                   qos.LATCHED)
+        self._pub_changes = self.create_publisher(MemoryEntryArray, "memory/changes",
+                                                  qos.CHANGES)
+        period = declare(self, "snapshot_period", 1.0, "the whole memory is published on "
+                         "memory/entries at most this often after a change (s)", 0.05, 60.0,
+                         read_only=True)
+        self.create_timer(period, guard_callback(self.drops, "snapshot timer",
+                                                 self._on_snapshot_timer),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._pub_markers = self.create_publisher(MarkerArray, "memory/markers", qos.LATCHED)
         topics: dict[str, tuple[type, str]] = {
             "detections": (Detections, "detections"),
@@ -253,14 +271,33 @@ class MemoryNode(Node):
         if sum(self.store.dropped.values()) > before:
             self.drops.drop("detections", f"by reason so far: {dict(self.store.dropped)}")
         self._last_stamp = stamp
-        self._publish()
+        self._publish(snapshot=False)
 
     # -- output -----------------------------------------------------------------------
-    def _publish(self) -> None:
+    def _publish(self, snapshot: bool = True) -> None:
+        """Publish what changed since the last call on memory/changes, and the whole memory
+        on memory/entries now (``snapshot``) or at the next snapshot tick."""
+        header = Header(stamp=self._last_stamp, frame_id=self._map_frame)
+        changes = self.store.take_changes()
+        self._revision += 1
+        self._pub_changes.publish(update_to_msg(MemoryUpdate(
+            self._session, self._revision, changes.reset, 0, changes.changed,
+            changes.removed), header, self._bins))
+        if snapshot or changes.reset:
+            self._publish_snapshot()
+        else:
+            self._snapshot_due = True
+
+    def _on_snapshot_timer(self) -> None:
+        if self._snapshot_due:
+            self._publish_snapshot()
+
+    def _publish_snapshot(self) -> None:
+        self._snapshot_due = False
         header = Header(stamp=self._last_stamp, frame_id=self._map_frame)
         entries = self.store.entries()
-        self._pub_entries.publish(MemoryEntryArray(
-            header=header, entries=[entry_to_msg(e, self._bins) for e in entries]))
+        self._pub_entries.publish(update_to_msg(MemoryUpdate(
+            self._session, self._revision, True, 0, tuple(entries)), header, self._bins))
         markers = MarkerArray(markers=[Marker(header=header, ns="memory",
                                               action=Marker.DELETEALL)])
         for e in entries:

@@ -43,7 +43,6 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
@@ -57,6 +56,7 @@ from oval_ros.goals.parsing import parse_goal
 from oval_ros.mapping.obstacle_map import ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
 from oval_ros.memory.entry import EvidenceConfig
+from oval_ros.memory.feed import MemoryFeed
 from oval_ros.memory.preprocess import LabelCheck, LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import QueryConfig
 from oval_ros.memory.synonyms import LexiconLayer
@@ -97,9 +97,9 @@ from oval_ros.ros_convert import (
     camera_info_to_intrinsics,
     image_to_numpy,
     msg_to_detections,
-    msg_to_entry,
     msg_to_frontiers,
     msg_to_occupancy,
+    msg_to_update,
     pose_to_matrix,
     stamp_to_ns,
 )
@@ -222,6 +222,7 @@ class NavigationNode(Node):
         self._declare_config()
         self.drops = DropCounter(self)
         self._reporter = _Reporter(self, self.drops)
+        self.feed = MemoryFeed()
         self.frames = FrameSync(self._reporter,
                                 max_future_ns=round(self._max_future * 1e9))
         self.view = MirrorWorldView(self._map_config, self._request_rejection,
@@ -245,7 +246,8 @@ class NavigationNode(Node):
         inputs: list[tuple[type, str, Callable[[Any], None], Any]] = [
             (OccupancyGrid, "map", self._on_map, qos.LATCHED),
             (FrontierArray, "frontiers", self._on_frontiers, qos.LATCHED),
-            (MemoryEntryArray, "memory/entries", self._on_entries, qos.LATCHED),
+            (MemoryEntryArray, "memory/entries", self._on_memory, qos.LATCHED),
+            (MemoryEntryArray, "memory/changes", self._on_memory, qos.CHANGES),
             (Detections, "detections", self._on_detections, sensor_qos),
             (PoseStamped, "camera/pose", self._on_pose, sensor_qos),
             (CameraInfo, "camera/camera_info", self._on_info, sensor_qos)]
@@ -378,14 +380,25 @@ class NavigationNode(Node):
         frontiers = msg_to_frontiers(msg)
         self._part("frontiers", msg.header, lambda: self.view.set_frontiers(frontiers))
 
-    def _on_entries(self, msg: MemoryEntryArray) -> None:
-        entries = []
-        for e in msg.entries:
-            try:
-                entries.append(msg_to_entry(e))
-            except ConversionError as err:
-                self.drops.drop("bad_entry", str(err))
-        self._part("memory", msg.header, lambda: self.view.set_entries(entries))
+    def _on_memory(self, msg: MemoryEntryArray) -> None:
+        """A snapshot or a change of the memory: into the feed, which orders them; the
+        mirror follows what the feed applied."""
+        update, errors = msg_to_update(msg)
+        for why in errors:
+            self.drops.drop("bad_entry", why)
+        with self._lock:
+            if not self.frames.plausible(update.stamp, self._clock_ns(), "memory"):
+                return
+            applied = self.feed.offer(update)
+            if not applied:
+                return
+            if any(u.full for u in applied):
+                self.view.set_entries(list(self.feed.entries.values()))
+            else:
+                for u in applied:
+                    self.view.update_entries(u.entries, u.removed)
+            self.frames.add_part("memory", self.feed.stamp, self._clock_ns())
+            self._advance()
 
     def _part(self, name: str, header: Header, apply: Callable[[], None]) -> None:
         """Apply a map / frontiers / memory publication unless the sync refuses it."""
@@ -681,4 +694,7 @@ class NavigationNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run oval_ros navigation``."""
-    run_node(NavigationNode, args, executor_factory=MultiThreadedExecutor)
+    # Single-threaded: every callback is short and non-blocking (the action's execute is a
+    # coroutine), and rclpy 7.1's MultiThreadedExecutor stalled for seconds handing the same
+    # ready tasks out again (ros2/rclpy#1452): 54 of 727 steps took over 1 s.
+    run_node(NavigationNode, args)
