@@ -1,16 +1,16 @@
 """Flood the memory node with a camera's full stream: frames handled, lag and RSS over time.
 
 Starts the installed ``memory`` node (its shipped defaults: best-effort sensor
-subscriptions, system clock) and publishes, from this process, a 640x480 frame at 30 Hz for
-``--duration`` seconds: colour, depth (32FC1), camera_info, camera pose and detections with
-one stamp (the system clock, as a robot's drivers stamp). The camera pans slowly so that
-the detections keep hitting the same few objects. Every ``--every`` seconds it prints the
-frames published and handled in the period (a frame is handled when memory/entries comes
-out with its stamp), the lag (frames published after the newest handled one) and the
-memory process's resident set size.
+subscriptions, system clock; ``--reliable`` for reliable ones) and publishes, from this
+process, a 640x480 frame at 30 Hz for ``--duration`` seconds: colour, depth (32FC1),
+camera_info, camera pose and detections with one stamp (the system clock, as a robot's
+drivers stamp). The camera pans slowly so that the detections keep hitting the same few
+objects. Every ``--every`` seconds it prints the frames published and handled in the
+period (a frame is handled when memory/changes comes out with its stamp), the lag (frames
+published after the newest handled one) and the memory process's resident set size.
 
 Run: source scripts/env.sh && python benchmarks/flood_memory.py [--duration 180]
-     [--every 30] [--rate 30] [--width 640 --height 480] [--domain-id 88]
+     [--every 30] [--rate 30] [--width 640 --height 480] [--reliable] [--domain-id 88]
 """
 
 from __future__ import annotations
@@ -123,7 +123,8 @@ def flood(args: argparse.Namespace) -> list[Period]:
     env = ros_environment(args.domain_id, work / "log")
     log = (work / "memory.log").open("wb")
     proc = subprocess.Popen(
-        [executable("memory"), "--ros-args", "-p", f"db_path:={work / 'memory.sqlite'}"],
+        [executable("memory"), "--ros-args", "-p", f"db_path:={work / 'memory.sqlite'}",
+         "-p", f"reliable_sensors:={str(args.reliable).lower()}"],
         stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     context = Context()
     rclpy.init(context=context, domain_id=args.domain_id,
@@ -134,11 +135,15 @@ def flood(args: argparse.Namespace) -> list[Period]:
     handled: list[int] = []
     entries = [0]
 
-    def on_entries(msg: MemoryEntryArray) -> None:
-        handled.append(stamp_to_ns(msg.header.stamp))
+    def on_snapshot(msg: MemoryEntryArray) -> None:
         entries[0] = len(msg.entries)
 
-    node.create_subscription(MemoryEntryArray, "memory/entries", on_entries, qos.LATCHED)
+    def on_change(msg: MemoryEntryArray) -> None:
+        if msg.header.stamp.sec or msg.header.stamp.nanosec:  # not the start-up message
+            handled.append(stamp_to_ns(msg.header.stamp))
+
+    node.create_subscription(MemoryEntryArray, "memory/entries", on_snapshot, qos.LATCHED)
+    node.create_subscription(MemoryEntryArray, "memory/changes", on_change, qos.CHANGES)
     camera = Camera(args.width, args.height)
     pubs = {topic: node.create_publisher(type(msg), topic, qos.SENSOR_PUB)
             for topic, msg in camera.messages(0, 0.0).items()}
@@ -193,13 +198,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--domain-id", type=int, default=88)
+    p.add_argument("--reliable", action="store_true",
+                   help="the memory node subscribes reliably (reliable_sensors:=true)")
     p.add_argument("--json", type=Path, default=None, help="write the periods here")
     args = p.parse_args(argv)
     if not (0 <= args.domain_id <= 101 and args.rate > 0 and args.every > 0):
         p.error("--domain-id must be in 0..101, --rate and --every > 0")
     print(f"machine: {machine()}", flush=True)
     print(f"flood: {args.width}x{args.height} at {args.rate:g} Hz for {args.duration:g} s, "
-          f"a line every {args.every:g} s", flush=True)
+          f"a line every {args.every:g} s, memory subscribing "
+          f"{'reliably' if args.reliable else 'best effort (the default)'}", flush=True)
     periods = flood(args)
     print("\n| t (s) | frames published | frames handled | lag (frames) | RSS (MB) | entries |")
     print("|---|---|---|---|---|---|")

@@ -186,12 +186,17 @@ class MappingNode(Node):
         header = Header(stamp=source.stamp, frame_id=self._map_frame)
         occ = self.map.to_occupancy()
         self._pub_map.publish(occupancy_to_msg(occ, header, floor_z))
-        explored = np.where(occ.data >= 0, 0, -1).astype(np.int8)
-        self._pub_explored.publish(occupancy_to_msg(
-            OccupancyExport(explored, occ.origin, occ.resolution), header, floor_z))
-        frontiers = extract_frontiers(self.map, robot_xy, self._frontier_config)
-        self._pub_frontiers.publish(frontiers_to_msg(frontiers, header, floor_z))
-        self._pub_markers.publish(self._markers(frontiers_to_msg(frontiers, header, floor_z)))
+        # The explored area and the markers are for people (rviz, a recording): built
+        # only while someone subscribes, the frame's cost is the robot's.
+        if self._pub_explored.get_subscription_count():
+            explored = np.where(occ.data >= 0, 0, -1).astype(np.int8)
+            self._pub_explored.publish(occupancy_to_msg(
+                OccupancyExport(explored, occ.origin, occ.resolution), header, floor_z))
+        frontiers = frontiers_to_msg(
+            extract_frontiers(self.map, robot_xy, self._frontier_config), header, floor_z)
+        self._pub_frontiers.publish(frontiers)
+        if self._pub_markers.get_subscription_count():
+            self._pub_markers.publish(self._markers(frontiers))
 
     @staticmethod
     def _markers(frontiers: FrontierArray) -> MarkerArray:

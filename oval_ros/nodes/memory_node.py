@@ -298,6 +298,8 @@ class MemoryNode(Node):
         entries = self.store.entries()
         self._pub_entries.publish(update_to_msg(MemoryUpdate(
             self._session, self._revision, True, 0, tuple(entries)), header, self._bins))
+        if not self._pub_markers.get_subscription_count():
+            return  # markers are for people (rviz, a recording): built only for them
         markers = MarkerArray(markers=[Marker(header=header, ns="memory",
                                               action=Marker.DELETEALL)])
         for e in entries:

@@ -669,6 +669,8 @@ class NavigationNode(Node):
 
     def _publish_markers(self, header: Header, target: Any,
                          path: list[tuple[float, float]]) -> None:
+        if not self._pub_markers.get_subscription_count():
+            return  # for people (rviz, a recording, oval_mission's report) only
         markers = MarkerArray(markers=[Marker(header=header, action=Marker.DELETEALL)])
         if len(path) > 1:
             line = Marker(header=header, ns="path", id=0, type=Marker.LINE_STRIP,
