@@ -86,6 +86,10 @@ def test_node_survives_malformed_inputs_and_still_serves(
     assert report.tried == COUNT, f"stream stopped after {report.tried}: {notes}"
     assert not report.crashes[node], f"{node} died {report.crashes[node]} times:\n{notes}"
     assert not report.unhealthy.get(node), f"{node} after the stream: {report.unhealthy[node]}"
+    # The last-resort guard kept the node alive, but an exception it caught is a bug (one
+    # left the memory half-merged, failing every later frame).
+    guarded = report.drops.get(node, {}).get("callback_error", 0)
+    assert not guarded, f"{node}: {guarded} callbacks raised (see its log's tracebacks)"
     if target.kind in ("service", "action"):
         assert report.unanswered == 0 and report.answered == COUNT, (
             f"{report.answered} answers, {report.unanswered} timeouts; slowest "

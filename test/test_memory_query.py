@@ -136,6 +136,11 @@ def test_index_remove_forgets_labels() -> None:
     index.remove(2, "green desk")
     assert index.matching_ids("desk") == set()
     assert index.ids_by_label == {} and index.labels_by_word == {}
+    # A word twice in one label (the fuzz found it: a KeyError left the store half-merged).
+    index.add(3, "cup cup")
+    assert index.matching_ids("cup") == {3}
+    index.remove(3, "cup cup")
+    assert index.ids_by_label == {} and index.labels_by_word == {}
 
 
 def test_labels_are_evidence_the_share_decides() -> None:

@@ -81,7 +81,7 @@ class LabelIndex:
         ids.discard(entry_id)
         if not ids:
             del self.ids_by_label[label]
-            for word in label.split():
+            for word in set(label.split()):  # once per word: "cup cup" holds it twice
                 labels = self.labels_by_word[word]
                 labels.discard(label)
                 if not labels:
