@@ -356,11 +356,13 @@ def entry_to_msg(entry: MemoryEntry, bins: tuple[int, int, int]) -> MemoryEntryM
     )
 
 
-def update_to_msg(update: MemoryUpdate, header: Header, bins: tuple[int, int, int]
+def update_to_msg(update: MemoryUpdate, frame_id: str, bins: tuple[int, int, int]
                   ) -> MemoryEntryArray:
-    """Core memory update -> oval_interfaces/MemoryEntryArray (snapshot or change)."""
+    """Core memory update -> oval_interfaces/MemoryEntryArray (snapshot or change), stamped
+    with the update's frame."""
     return MemoryEntryArray(
-        header=header, session=int(update.session), revision=int(update.revision),
+        header=Header(stamp=ns_to_stamp(update.stamp), frame_id=frame_id),
+        session=int(update.session), revision=int(update.revision),
         full=bool(update.full), entries=[entry_to_msg(e, bins) for e in update.entries],
         removed_ids=[int(i) for i in update.removed])
 

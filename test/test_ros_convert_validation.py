@@ -16,6 +16,7 @@ from std_msgs.msg import Header
 
 from oval_ros.geometry import CameraIntrinsics
 from oval_ros.mapping.obstacle_map import OccupancyExport
+from oval_ros.memory.feed import MemoryUpdate
 from oval_ros.ros_convert import (
     MAX_IMAGE_SIDE,
     ConversionError,
@@ -26,8 +27,10 @@ from oval_ros.ros_convert import (
     msg_to_entry,
     msg_to_frontiers,
     msg_to_occupancy,
+    msg_to_update,
     numpy_to_image,
     occupancy_to_msg,
+    update_to_msg,
 )
 
 HEADER = Header(frame_id="map")
@@ -163,6 +166,21 @@ def test_entries_with_invalid_numbers_are_refused() -> None:
     far.position.x = 1e6
     with pytest.raises(ConversionError, match="far"):
         msg_to_entry(far)
+
+
+def test_memory_updates_round_trip_and_a_bad_entry_does_not_void_the_rest() -> None:
+    good = msg_to_entry(entry())
+    update = MemoryUpdate(2**63 - 1, 7, False, 12_250_000_000, (good,), (3, 4))
+    msg = update_to_msg(update, "map", (8, 8, 4))
+    assert msg.header.frame_id == "map" and msg.header.stamp.sec == 12
+    back, errors = msg_to_update(msg)
+    assert errors == [] and (back.session, back.revision, back.full, back.stamp) == (
+        2**63 - 1, 7, False, 12_250_000_000)
+    assert [e.label for e in back.entries] == ["cup"] and back.removed == (3, 4)
+    bad = entry(confidence=math.nan)
+    msg.entries = [bad, *msg.entries]
+    back, errors = msg_to_update(msg)
+    assert len(errors) == 1 and [e.label for e in back.entries] == ["cup"]
 
 
 def test_frontiers_far_away_or_not_finite_are_left_out() -> None:

@@ -277,12 +277,11 @@ class MemoryNode(Node):
     def _publish(self, snapshot: bool = True) -> None:
         """Publish what changed since the last call on memory/changes, and the whole memory
         on memory/entries now (``snapshot``) or at the next snapshot tick."""
-        header = Header(stamp=self._last_stamp, frame_id=self._map_frame)
         changes = self.store.take_changes()
         self._revision += 1
         self._pub_changes.publish(update_to_msg(MemoryUpdate(
-            self._session, self._revision, changes.reset, 0, changes.changed,
-            changes.removed), header, self._bins))
+            self._session, self._revision, changes.reset, stamp_to_ns(self._last_stamp),
+            changes.changed, changes.removed), self._map_frame, self._bins))
         if snapshot or changes.reset:
             self._publish_snapshot()
         else:
@@ -297,7 +296,8 @@ class MemoryNode(Node):
         header = Header(stamp=self._last_stamp, frame_id=self._map_frame)
         entries = self.store.entries()
         self._pub_entries.publish(update_to_msg(MemoryUpdate(
-            self._session, self._revision, True, 0, tuple(entries)), header, self._bins))
+            self._session, self._revision, True, stamp_to_ns(self._last_stamp),
+            tuple(entries)), self._map_frame, self._bins))
         if not self._pub_markers.get_subscription_count():
             return  # markers are for people (rviz, a recording): built only for them
         markers = MarkerArray(markers=[Marker(header=header, ns="memory",
