@@ -67,6 +67,13 @@ class StampGuardConfig:
             raise ValueError("max_future and max_backwards must be > 0 s")
 
 
+def ahead_of_clock(stamp_ns: int, clock_ns: int, max_future_ns: int) -> bool:
+    """Rule 1: whether a stamp lies more than ``max_future_ns`` ahead of a known clock
+    (``clock_ns`` 0 or less: not known yet, nothing is ahead). Every node's future-stamp
+    check is this one."""
+    return clock_ns > 0 and stamp_ns > clock_ns + max_future_ns
+
+
 def _s(stamp_ns: int) -> str:
     return f"{stamp_ns / NS:.3f} s"
 
@@ -102,14 +109,13 @@ class StampGuard:
             self._refuse(f"{stream} stamped {_s(stamp_ns)}, before the epoch")
             return None
         newest = self.sync.newest_complete
-        if clock_ns > 0:
-            if newest is not None and newest > clock_ns + self._future_ns:
-                self._restart(newest, clock_ns, " (the node's clock)")
-            if stamp_ns > clock_ns + self._future_ns:
-                self._refuse(f"{stream} stamped {_s(stamp_ns)} is more than "
-                             f"{self.config.max_future:g} s ahead of the node's clock "
-                             f"({_s(clock_ns)})")
-                return None
+        if newest is not None and ahead_of_clock(newest, clock_ns, self._future_ns):
+            self._restart(newest, clock_ns, " (the node's clock)")
+        if ahead_of_clock(stamp_ns, clock_ns, self._future_ns):
+            self._refuse(f"{stream} stamped {_s(stamp_ns)} is more than "
+                         f"{self.config.max_future:g} s ahead of the node's clock "
+                         f"({_s(clock_ns)})")
+            return None
         newest = self.sync.newest_complete
         if newest is not None and stamp_ns < newest - self._backwards_ns:
             self._restart(newest, stamp_ns, "")

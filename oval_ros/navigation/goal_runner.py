@@ -63,6 +63,7 @@ from oval_ros.detections import Detection
 from oval_ros.navigation.agent import AgentRun, OvalAgent
 from oval_ros.navigation.percept import Percept
 from oval_ros.navigation.verification import describe
+from oval_ros.stamp_guard import ahead_of_clock
 
 PARTS = ("map", "frontiers", "memory")
 NS = 1_000_000_000
@@ -261,7 +262,8 @@ class FrameSync:
     def _ahead(self, stamp: int, clock_ns: int, what: str = "") -> bool:
         """Whether ``stamp`` is too far ahead of a known clock; refused (counted) when
         ``what`` names the input."""
-        if self.max_future_ns is None or clock_ns <= 0 or stamp <= clock_ns + self.max_future_ns:
+        if self.max_future_ns is None or not ahead_of_clock(stamp, clock_ns,
+                                                              self.max_future_ns):
             return False
         if what:
             self.reporter.drop("future_stamp", f"{what} of frame {_s(stamp)}, more than "

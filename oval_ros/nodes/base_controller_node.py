@@ -69,6 +69,7 @@ from oval_ros.ros_convert import (
     pose_to_matrix,
     stamp_to_seconds,
 )
+from oval_ros.stamp_guard import ahead_of_clock
 
 # Odometry kept for the pose at a depth frame's stamp and for the measured speeds.
 ODOM_HISTORY = 200
@@ -299,7 +300,8 @@ class BaseControllerNode(Node):
         """False (and a counted drop) for a stamp before the epoch or more than
         ``max_future_stamp`` ahead of the node's clock (unchecked while it reads 0)."""
         now = self._now()
-        if stamp < 0.0 or (now > 0.0 and stamp > now + self._stamps.max_future):
+        if stamp < 0.0 or ahead_of_clock(round(stamp * 1e9), round(now * 1e9),
+                                         round(self._stamps.max_future * 1e9)):
             self.drops.drop(f"{what}_bad_stamp", f"stamp {stamp:.3f} s, clock {now:.3f} s")
             return False
         return True
