@@ -24,9 +24,10 @@ os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="oval_ros_log_"))
 # Nodes' default files (the memory database) go to a scratch ROS_HOME, not the user's.
 os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="oval_ros_home_")
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
-# Fast heartbeats for big reliable images (see config/dds/fastdds_localhost.xml).
-os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
-                      str(ROOT / "config" / "dds" / "fastdds_localhost.xml"))
+# Shared memory for big images, fast heartbeats, UDP on the loopback only (see
+# config/dds/fastdds_localhost.xml), whichever profile the shell had.
+os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = \
+    str(ROOT / "config" / "dds" / "fastdds_localhost.xml")
 
 
 _BASE_DOMAIN = int(os.environ["ROS_DOMAIN_ID"])

@@ -21,9 +21,11 @@ def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_LOG_DIR"] = str(log_dir)
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    # The localhost profile even where the shell chose the subnet one: the mission's graph
+    # is on this machine (shared memory for the images, UDP on the loopback only).
     profile = Path(sys.prefix) / "share" / "oval_ros" / "config" / "dds" / "fastdds_localhost.xml"
     if profile.is_file():
-        env.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(profile))
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
     return env
 
 
