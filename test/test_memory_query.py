@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -124,6 +127,35 @@ def test_rank_by_confidence_then_distance() -> None:
     assert [e.id for e in rank_entries([a, b, c], position=(0.0, 0.0))] == [3, 2, 1]
     assert [e.id for e in rank_entries([a, b, c], position=(5.0, 0.0, 0.0))] == [3, 1, 2]
     assert [e.id for e in rank_entries([b, a, c])] == [3, 1, 2]  # ties by id
+
+
+def test_rank_is_the_documented_order_on_random_ties() -> None:
+    """The grouped sorts give exactly one sort by the documented key: (share step
+    descending, preferred first, C descending, distance, id), with many ties in each."""
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(1, 40))
+        entries = [MemoryEntry(i, "cup", np.array([float(rng.choice([0.0, 1.0, 2.5])),
+                                                   float(rng.choice([0.0, 1.0])), 0.0]),
+                               np.zeros((2, 2, 2), np.float32),
+                               float(rng.choice([0.5, 0.9, rng.uniform()])))
+                   for i in rng.permutation(np.arange(1, n + 1)).tolist()]
+        shares = {e.id: float(rng.choice([1.0, 0.95, 0.7, 0.45, 0.3]))
+                  for e in entries if rng.uniform() < 0.8}
+        preferred = frozenset(e.id for e in entries if rng.uniform() < 0.3)
+        position = (0.0, 0.0) if rng.uniform() < 0.5 else None
+
+        expected = sorted(entries, key=partial(documented_key, shares=shares,
+                                               preferred=preferred, position=position))
+        assert rank_entries(entries, shares, position, preferred=preferred) == expected
+
+
+def documented_key(e: MemoryEntry, shares: dict[int, float], preferred: frozenset[int],
+                   position: tuple[float, float] | None) -> tuple[float, bool, float, float, int]:
+    level = math.floor(shares.get(e.id, 1.0) / QueryConfig().share_step + 1e-9) \
+        * QueryConfig().share_step
+    far = 0.0 if position is None else math.dist(position, e.position[:2].tolist())
+    return (-level, e.id not in preferred, -e.confidence, far, e.id)
 
 
 def test_index_remove_forgets_labels() -> None:

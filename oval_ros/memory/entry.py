@@ -47,7 +47,7 @@ class EvidenceConfig:
     novel_view: float = 0.8
 
 
-@dataclass
+@dataclass(slots=True)
 class MemoryEntry:
     """A remembered object instance: one physical object, its labels as evidence.
 

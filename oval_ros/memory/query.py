@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 from oval_ros.memory.entry import MemoryEntry
 from oval_ros.memory.kmp import names_head, prefix_function
@@ -130,7 +131,10 @@ def labels_naming(goal: str, synonyms: Iterable[str], index: LabelIndex,
                   preprocessor: LabelPreprocessor) -> set[str]:
     """Indexed labels that have the goal or a synonym as their head (what a rejection
     discounts and a query counts)."""
-    terms, _ = query_terms(goal, synonyms, preprocessor)
+    return _labels_naming_terms(query_terms(goal, synonyms, preprocessor)[0], index)
+
+
+def _labels_naming_terms(terms: Iterable[str], index: LabelIndex) -> set[str]:
     names: set[str] = set()
     for term in terms:
         names |= index.matching_labels(term)
@@ -152,41 +156,73 @@ def rank_entries(
     """Largest share first (in ``share_step`` steps), then the ``preferred`` ones (their
     labels hold a goal modifier), then highest confidence, then nearest to ``position``
     (its first 2 or 3 axes), then id."""
-    step = (config or QueryConfig()).share_step
     got = shares or {}
-    # Confidences rarely tie, so distances are computed only inside ties: sorting by
-    # (share step, preference, −C, id) first and then re-sorting each run of equal
-    # (share step, preference, C) by (distance, id) gives the full order at a fraction of
-    # the cost of a distance per entry (the query's cost at 10 k entries).
-    items = list(entries)
-    keyed = sorted([(-share_step_of(got.get(e.id, 1.0), step), e.id not in preferred,
-                     -e.confidence, e.id, k) for k, e in enumerate(items)])
-    out = [items[k[4]] for k in keyed]
-    if position is None:
-        return out
-    target = [float(c) for c in position]
-    n = len(target)
-    start = 0
-    for end in range(1, len(keyed) + 1):
-        if end == len(keyed) or keyed[end][:3] != keyed[start][:3]:
-            if end - start > 1:
-                # tolist() then math.dist: about 3x faster than numpy element access.
-                out[start:end] = sorted(out[start:end], key=lambda e: (
-                    math.dist(target, e.position.tolist()[:n]), e.id))
-            start = end
+    buckets: _Buckets = {}
+    for e in entries:
+        _put(buckets, got.get(e.id, 1.0), e.id not in preferred, e)
+    return _ordered(buckets, (config or QueryConfig()).share_step, position)
+
+
+# Entries by (share, not preferred): the query's cost at 10 k entries is its order, so it
+# is built from cheap steps: a few buckets (shares repeat), merged into one group per rank
+# key before C (−share step, not preferred); each group sorted by id and then, stably, by C
+# descending (attribute keys, no tuple comparisons); distances are computed only inside
+# runs of equal C, which are rare.
+_Buckets = dict[tuple[float, bool], list[MemoryEntry]]
+_ID = attrgetter("id")
+_CONFIDENCE = attrgetter("confidence")
+
+
+def _put(buckets: _Buckets, share: float, not_preferred: bool, entry: MemoryEntry) -> None:
+    bucket = buckets.get((share, not_preferred))
+    if bucket is None:
+        bucket = buckets[(share, not_preferred)] = []
+    bucket.append(entry)
+
+
+def _ordered(buckets: _Buckets, step: float, position: Sequence[float] | None
+             ) -> list[MemoryEntry]:
+    groups: dict[tuple[float, bool], list[MemoryEntry]] = {}
+    for (share, not_preferred), bucket in buckets.items():
+        groups.setdefault((-share_step_of(share, step), not_preferred), []).extend(bucket)
+    target = None if position is None else [float(c) for c in position]
+    out: list[MemoryEntry] = []
+    for key in sorted(groups):
+        group = groups[key]
+        group.sort(key=_ID)
+        group.sort(key=_CONFIDENCE, reverse=True)  # stable: equal C stay in id order
+        if target is not None:
+            _order_ties_by_distance(group, target)
+        out.extend(group)
     return out
 
 
-def preferred_ids(entries: Iterable[MemoryEntry], preferences: Sequence[str]
-                  ) -> frozenset[int]:
-    """Ids of entries with a label holding a preference as a whole word ("green" in
-    "green cup", "kitchen" in "kitchen kettle"; normalised like labels, not junk-filtered:
-    a room word is a fine modifier): they rank higher, no entry is excluded."""
-    words = {w for p in preferences for w in normalise_label(p).split()}
-    if not words:
-        return frozenset()
-    return frozenset(e.id for e in entries
-                     if any(words & set(label.split()) for label in e.labels))
+def _order_ties_by_distance(group: list[MemoryEntry], target: list[float]) -> None:
+    """Re-sort each run of equal confidence in ``group`` by (distance to ``target``, id)."""
+    confidences = [e.confidence for e in group]
+    if len(set(confidences)) == len(confidences):
+        return
+    n = len(target)
+    start = 0
+    for end in range(1, len(group) + 1):
+        if end == len(group) or confidences[end] != confidences[start]:
+            if end - start > 1:
+                # tolist() then math.dist: about 3x faster than numpy element access.
+                group[start:end] = sorted(group[start:end], key=lambda e: (
+                    math.dist(target, e.position.tolist()[:n]), e.id))
+            start = end
+
+
+def preference_words(preferences: Iterable[str]) -> set[str]:
+    """The words of the goal's modifiers, normalised like labels (not junk-filtered: a room
+    word is a fine modifier)."""
+    return {w for p in preferences for w in normalise_label(p).split()}
+
+
+def is_preferred(entry: MemoryEntry, words: set[str]) -> bool:
+    """Whether a label of the entry holds a preference word as a whole word ("green" in
+    "green cup", "kitchen" in "kitchen kettle"): it ranks higher, no entry is excluded."""
+    return any(not words.isdisjoint(label.split()) for label in entry.labels)
 
 
 def query(
@@ -200,18 +236,22 @@ def query(
     preferences: Sequence[str] = (),
 ) -> QueryResult:
     """Entries with at least ``min_share`` of their evidence on labels that have G or any
-    of Ḡ as their head, ranked by :func:`rank_entries` (``preferences``: the goal's
-    modifiers)."""
+    of Ḡ as their head, ranked as :func:`rank_entries` ranks them (``preferences``: the
+    goal's modifiers)."""
     cfg = config or QueryConfig()
     terms, rejected = query_terms(goal, synonyms, preprocessor)
-    names = labels_naming(goal, synonyms, index, preprocessor)
+    names = _labels_naming_terms(terms, index)
     ids: set[int] = set()
     for label in names:
         ids |= index.ids_by_label[label]
-    hits: list[MemoryEntry] = []
+    words = preference_words(preferences)
     kept: dict[int, float] = {}
+    preferred: set[int] = set()
+    buckets: _Buckets = {}
     floor = cfg.min_share - 1e-12
-    for i in ids:  # the share of evidence naming the query; this loop is its cost
+    # One pass: the share of evidence naming the query, the candidate rule and the rank
+    # bucket; this loop and the groups' sorts are the query's cost.
+    for i in ids:
         entry = entries[i]
         total = hit = 0.0
         for label, weight in entry.labels.items():
@@ -220,8 +260,13 @@ def query(
                 hit += weight
         share = hit / total if total > 0.0 else 0.0
         if share >= floor:
-            hits.append(entry)
             kept[i] = share
-    preferred = preferred_ids(hits, preferences)
-    return QueryResult(rank_entries(hits, kept, position, cfg, preferred), terms, rejected,
-                       kept, preferred)
+            liked = bool(words) and is_preferred(entry, words)
+            if liked:
+                preferred.add(i)
+            bucket = buckets.get((share, not liked))
+            if bucket is None:  # _put inlined: a call per hit is a tenth of the query
+                bucket = buckets[(share, not liked)] = []
+            bucket.append(entry)
+    return QueryResult(_ordered(buckets, cfg.share_step, position), terms, rejected, kept,
+                       frozenset(preferred))

@@ -73,19 +73,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def node_parameters(args: argparse.Namespace, out: Path) -> dict[str, list[str]]:
-    """Per-node parameter overrides: one world, reliable sensors (reproducible), one seed."""
-    reliable = "reliable_sensors:=true"
+    """Per-node parameter overrides: one world, reliable sensors (reproducible), one seed;
+    the robot's nodes on the simulator's /clock, so that their stamp checks compare frames
+    with the time the frames were taken in."""
+    reliable, sim_time = "reliable_sensors:=true", "use_sim_time:=true"
     return {
         # No frame before the mission's own reset: frame stamps (and with them the
         # labeller's per-frame noise) then match an in-process run of the same seed.
         "sim_bridge": [f"world_seed:={args.world_seed}", f"floor:={args.floor}",
                        f"width:={args.width}", f"height:={args.height}",
                        "load_on_start:=false"],
-        "auto_labeller": [f"seed:={args.seed}", reliable],
-        "mapping": [reliable],
-        "memory": [reliable, f"db_path:={out / 'memory.sqlite'}",
+        "auto_labeller": [f"seed:={args.seed}", reliable, sim_time],
+        "mapping": [reliable, sim_time],
+        "memory": [reliable, sim_time, f"db_path:={out / 'memory.sqlite'}",
                    f"scene_key:=world{args.world_seed}-floor{args.floor}"],
-        "navigation": [reliable, f"seed:={args.seed}", f"max_steps:={args.max_steps}"],
+        "navigation": [reliable, sim_time, f"seed:={args.seed}",
+                       f"max_steps:={args.max_steps}"],
     }
 
 
