@@ -9,10 +9,12 @@ import pytest
 
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.descriptors import (
+    GeometryConfig,
     confidence,
     depth_at_box_centre,
     histogram_intersection,
     hsv_histogram,
+    object_geometry,
     object_position,
 )
 
@@ -91,3 +93,36 @@ def test_histogram_intersection_hand_computed() -> None:
     assert histogram_intersection(a, b) == pytest.approx(0.5)
     assert histogram_intersection(b, b) == pytest.approx(1.0)
     assert histogram_intersection(a, np.array([0.0, 0.0, 1.0])) == 0.0
+
+
+def frame_object(near: float, far: float, bar: int) -> tuple[np.ndarray, tuple[int, ...]]:
+    """A wall at ``far`` and, in front of it at ``near``, a square outline ``bar`` px thick
+    (a chair seen through its back, a table under its top): the box centre sees the wall."""
+    depth = np.full((K.height, K.width), far, np.float32)
+    box = (290, 210, 350, 270)
+    x0, y0, x1, y1 = box
+    depth[y0:y1, x0:x1] = near
+    depth[y0 + bar:y1 - bar, x0 + bar:x1 - bar] = far
+    return depth, box
+
+
+def test_geometry_takes_the_object_where_the_box_centre_sees_past_it() -> None:
+    depth, box = frame_object(2.0, 3.5, 12)
+    centre = float(depth[240, 320])
+    assert centre == pytest.approx(3.5)
+    geometry = object_geometry(depth, box, K, np.eye(4), centre, GeometryConfig())
+    assert geometry is not None
+    assert geometry.position[2] == pytest.approx(2.0, abs=0.01)  # not on the wall
+    assert geometry.extent < 0.5  # the 0.3 m outline, not the wall behind it
+
+
+def test_geometry_keeps_the_centre_depth_on_a_solid_object() -> None:
+    depth, box = frame_object(2.0, 3.5, 30)  # solid: the centre is on the object
+    geometry = object_geometry(depth, box, K, np.eye(4), 2.0, GeometryConfig())
+    assert geometry is not None
+    assert geometry.position[2] == pytest.approx(2.0, abs=0.01)
+    # A few near pixels (less than near_pct of the box) do not pull it off the wall.
+    depth, box = frame_object(2.0, 3.5, 2)
+    geometry = object_geometry(depth, box, K, np.eye(4), 3.5, GeometryConfig())
+    assert geometry is not None
+    assert geometry.position[2] == pytest.approx(3.5, abs=0.01)

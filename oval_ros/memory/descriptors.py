@@ -33,6 +33,8 @@ class GeometryConfig:
     ``low_pct`` / ``high_pct``: the robust span of the points along each map axis.
     ``border_px``: a box this close to the image border is truncated (its extent is a
     lower bound).
+    ``near_pct``: the percentile of the box's depths that stands for the object when the
+    box-centre pixel looks past it (see :func:`object_geometry`).
     """
 
     max_samples: int = 400
@@ -42,6 +44,7 @@ class GeometryConfig:
     low_pct: float = 5.0
     high_pct: float = 95.0
     border_px: int = 1
+    near_pct: float = 25.0
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,8 @@ def object_geometry(
 
     The box-centre pixel alone (the paper's X) moves by decimetres between views of a
     large object and lands on the background when the centre misses a thin one; the median
-    of the points whose depth lies within a band around D(p̄_c) does neither. Points
+    of the points whose depth lies within a band around the object's depth (D(p̄_c), or
+    the box's near depths where the centre pixel looks past the object) does neither. Points
     within ``floor_clearance`` of ``floor_z`` (map z of the floor, when known) are dropped
     unless nothing else is left. None when no sampled pixel is on the object.
     """
@@ -165,9 +169,10 @@ def object_geometry(
     rows = np.arange(y0 + (bh - 1) % step // 2, y1, step)
     cols = np.arange(x0 + (bw - 1) % step // 2, x1, step)
     patch = np.asarray(depth[np.ix_(rows, cols)], dtype=np.float64)
-    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * depth_at_centre
+    reference = _object_depth(patch, bw, bh, intrinsics, depth_at_centre, config)
+    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * reference
     band = config.band_min + config.band_factor * side_m
-    on_object = np.isfinite(patch) & (np.abs(patch - depth_at_centre) <= band)
+    on_object = np.isfinite(patch) & (np.abs(patch - reference) <= band)
     if not on_object.any():
         return None
     r_idx, c_idx = np.nonzero(on_object)
@@ -185,6 +190,25 @@ def object_geometry(
     b = config.border_px
     truncated = x0 < b or y0 < b or x1 > intrinsics.width - b or y1 > intrinsics.height - b
     return ObjectGeometry(position, extent, truncated)
+
+
+def _object_depth(patch: NDArray[np.float64], bw: int, bh: int, intrinsics: CameraIntrinsics,
+                  depth_at_centre: float, config: GeometryConfig) -> float:
+    """The depth the object's points lie around: D(p̄_c), unless the centre pixel looks past
+    the object (between a chair's legs, under a table) onto what is behind it. Then the
+    nearest ``near_pct`` of the box's depths lies more than a band in front of D(p̄_c), and
+    the median of the depths within a band of that percentile is taken instead: in a box,
+    the object is in front of its background."""
+    finite = patch[np.isfinite(patch)]
+    if finite.size == 0:
+        return depth_at_centre
+    # "lower": a sample of the box, so the band around it is never empty.
+    near = float(np.percentile(finite, config.near_pct, method="lower"))
+    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * near
+    band = config.band_min + config.band_factor * side_m
+    if near >= depth_at_centre - band:
+        return depth_at_centre
+    return float(np.median(finite[np.abs(finite - near) <= band]))
 
 
 def hsv_histogram(rgb: NDArray[np.uint8], bins: tuple[int, int, int]) -> NDArray[np.float32]:
