@@ -7,6 +7,8 @@ import functools
 import inspect
 import math
 import os
+import sys
+import threading
 import time
 import traceback
 from collections import Counter
@@ -188,6 +190,25 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
+        # A rare hang in DDS teardown (seen once in ~200 interrupted nodes) would keep the
+        # process alive after Ctrl-C: past TEARDOWN_LIMIT_S it exits without waiting.
+        # Nothing is lost by that: every callback has returned, files are committed.
+        watchdog = threading.Timer(TEARDOWN_LIMIT_S, _abandon_teardown)
+        watchdog.daemon = True
+        watchdog.start()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        watchdog.cancel()
+
+
+# Longest wait for destroy_node + shutdown after spinning stopped (s); a healthy node takes
+# about 0.3 s here.
+TEARDOWN_LIMIT_S = 5.0
+
+
+def _abandon_teardown() -> None:
+    sys.stderr.write(f"[oval_ros] ROS teardown still running {TEARDOWN_LIMIT_S:g} s after "
+                     "shutdown; exiting without it\n")
+    sys.stderr.flush()
+    os._exit(0)
