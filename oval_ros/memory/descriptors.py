@@ -170,8 +170,7 @@ def object_geometry(
     cols = np.arange(x0 + (bw - 1) % step // 2, x1, step)
     patch = np.asarray(depth[np.ix_(rows, cols)], dtype=np.float64)
     reference = _object_depth(patch, bw, bh, intrinsics, depth_at_centre, config)
-    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * reference
-    band = config.band_min + config.band_factor * side_m
+    band = _depth_band(bw, bh, intrinsics, reference, config)
     on_object = np.isfinite(patch) & (np.abs(patch - reference) <= band)
     if not on_object.any():
         return None
@@ -192,6 +191,13 @@ def object_geometry(
     return ObjectGeometry(position, extent, truncated)
 
 
+def _depth_band(bw: int, bh: int, intrinsics: CameraIntrinsics, depth: float,
+                config: GeometryConfig) -> float:
+    """Half-width (m) of the depth band of a box ``bw`` x ``bh`` px seen at ``depth``."""
+    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * depth
+    return config.band_min + config.band_factor * side_m
+
+
 def _object_depth(patch: NDArray[np.float64], bw: int, bh: int, intrinsics: CameraIntrinsics,
                   depth_at_centre: float, config: GeometryConfig) -> float:
     """The depth the object's points lie around: D(p̄_c), unless the centre pixel looks past
@@ -204,8 +210,7 @@ def _object_depth(patch: NDArray[np.float64], bw: int, bh: int, intrinsics: Came
         return depth_at_centre
     # "lower": a sample of the box, so the band around it is never empty.
     near = float(np.percentile(finite, config.near_pct, method="lower"))
-    side_m = max(bw / intrinsics.fx, bh / intrinsics.fy) * near
-    band = config.band_min + config.band_factor * side_m
+    band = _depth_band(bw, bh, intrinsics, near, config)
     if near >= depth_at_centre - band:
         return depth_at_centre
     return float(np.median(finite[np.abs(finite - near) <= band]))

@@ -159,7 +159,7 @@ def rank_entries(
     got = shares or {}
     buckets: _Buckets = {}
     for e in entries:
-        _put(buckets, got.get(e.id, 1.0), e.id not in preferred, e)
+        buckets.setdefault((got.get(e.id, 1.0), e.id not in preferred), []).append(e)
     return _ordered(buckets, (config or QueryConfig()).share_step, position)
 
 
@@ -171,13 +171,6 @@ def rank_entries(
 _Buckets = dict[tuple[float, bool], list[MemoryEntry]]
 _ID = attrgetter("id")
 _CONFIDENCE = attrgetter("confidence")
-
-
-def _put(buckets: _Buckets, share: float, not_preferred: bool, entry: MemoryEntry) -> None:
-    bucket = buckets.get((share, not_preferred))
-    if bucket is None:
-        bucket = buckets[(share, not_preferred)] = []
-    bucket.append(entry)
 
 
 def _ordered(buckets: _Buckets, step: float, position: Sequence[float] | None
@@ -264,9 +257,6 @@ def query(
             liked = bool(words) and is_preferred(entry, words)
             if liked:
                 preferred.add(i)
-            bucket = buckets.get((share, not liked))
-            if bucket is None:  # _put inlined: a call per hit is a tenth of the query
-                bucket = buckets[(share, not liked)] = []
-            bucket.append(entry)
+            buckets.setdefault((share, not liked), []).append(entry)
     return QueryResult(_ordered(buckets, cfg.share_step, position), terms, rejected, kept,
                        frozenset(preferred))
