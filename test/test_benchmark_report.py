@@ -159,7 +159,7 @@ def test_paper_preset_gives_each_method_its_share_of_the_groups() -> None:
     for t in tasks:
         counts[(t.setting, t.method)] = counts.get((t.setting, t.method), 0) + 1
     for m in ("oval", "vlfm-like", "no-memory", "no-verification", "no-sighting-gate"):
-        assert counts[("lifelong", m)] == 40
+        assert counts[("lifelong", m)] == 30
     for m in ("goat-like", "paper-memory", "nearest-frontier", "no-distance", "no-semantic",
               "no-footprint"):
         assert counts[("lifelong", m)] == 15

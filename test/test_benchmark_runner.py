@@ -10,10 +10,18 @@ import pytest
 from PIL import Image
 
 from oval_ros.benchmark.dataset import build_dataset, trim_dataset
-from oval_ros.benchmark.episode import LIFELONG, STANDARD, GroupTask, RunSettings, stream_seed
+from oval_ros.benchmark.episode import (
+    LIFELONG,
+    STANDARD,
+    GroupTask,
+    RunSettings,
+    stream_seed,
+    worker_wordnet,
+)
 from oval_ros.benchmark.pictures import PictureRequest, picture_name
 from oval_ros.benchmark.records import EpisodeRecord
 from oval_ros.benchmark.runner import execute, make_tasks, run_benchmark
+from oval_ros.memory.synonyms import WordNetLayer
 from sim_bridge.episodes import (
     Dataset,
     Episode,
@@ -156,3 +164,29 @@ def test_typed_wordings_are_told_to_the_robot_and_judged_by_category(
     assert all(r.goal_text == "" for r in names)
     for a, b in zip(names, told, strict=True):
         assert {**a.outcome(), "goal_text": ""} == {**b.outcome(), "goal_text": ""}
+
+
+def test_a_run_with_wordnet_refuses_a_worker_without_its_data(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("NLTK_DATA", str(tmp_path))  # a worker machine without the data
+    with pytest.raises(RuntimeError, match="no prepared WordNet data"):
+        worker_wordnet()
+
+
+@pytest.mark.skipif(not WordNetLayer().available(), reason="WordNet data not installed "
+                    "(apt-get install wordnet-base wordnet-sense-index; ./scripts/setup.sh)")
+def test_wordnet_answers_only_goals_the_lexicon_lacks_in_the_harness() -> None:
+    from oval_ros.benchmark.episode import BenchSystem
+    from oval_ros.benchmark.methods import method_config
+    from oval_ros.goals.resolution import GoalResolver
+    from sim_bridge.world_generator import generate_world
+
+    config = method_config("oval", RunSettings().base_config())
+    with BenchSystem(generate_world(4), config, 0, wordnet=True) as system:
+        resolver = GoalResolver(system.synonyms)
+        assert (resolver.resolve("telly").goal, resolver.resolve("telly").via) == ("tv",
+                                                                                  "wordnet")
+        tv = system.synonyms.expand("tv")
+        assert tv.layers == ("lexicon",) and tv.skipped["wordnet"] == "lexicon answered"
+    with BenchSystem(generate_world(4), config, 0) as system:  # the default: no WordNet
+        assert GoalResolver(system.synonyms).resolve("telly").via == ""

@@ -380,6 +380,21 @@ def test_five_percent_confusion_keeps_one_entry_with_the_right_top_label() -> No
     assert e.labels.get("vase", 0.0) / sum(e.labels.values()) < 0.2
 
 
+
+def test_synonymous_wordings_outweigh_a_stronger_single_wrong_label() -> None:
+    # A sofa called "sofa", "brown sofa", "couch" (together 60 %) and "coffee table" (the
+    # table in front of it, 40 %): no single wording outweighs "coffee table", their
+    # concept does, so S_i names the sofa.
+    scene = room(BLUE_ROOM, BLUE_FLOOR, PLANT)
+    store = MemoryStore()
+    stream = ["coffee table", "sofa", "brown sofa", "couch", "coffee table"] * 4
+    for k, label in enumerate(stream):
+        observe(store, render(scene, *plant_pose(k)), {"plant": label}, float(k), 0.8)
+    [e] = store.entries()
+    assert max(e.labels, key=lambda k: e.labels[k]) == "coffee table"
+    assert e.label in ("sofa", "brown sofa", "couch")  # its heaviest sofa wording
+
+
 # --- f. rejection -------------------------------------------------------------------
 
 def test_rejection_drops_the_goal_evidence_and_new_views_add_it_back() -> None:

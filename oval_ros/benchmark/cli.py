@@ -39,6 +39,7 @@ from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
 from oval_ros.benchmark.runner import EXECUTORS, make_tasks, run_benchmark
 from oval_ros.goals.wordings import DEFAULT_WORDINGS
+from oval_ros.memory.synonyms import WordNetLayer
 from sim_bridge.episodes import Dataset, load_dataset
 
 TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance",
@@ -71,12 +72,14 @@ PRESETS: dict[str, Preset] = {
     "full": Preset(8, 10, 500, 160, 120, {LIFELONG: tuple(METHODS), STANDARD: TABLE_METHODS}),
     "memory": Preset(8, 10, 500, 160, 120, {
         LIFELONG: ("oval", "paper-memory", "vlfm-like", "no-memory")}),
-    # 24 worlds give 34 whole-floor groups of 10: 340 lifelong episodes for the main
-    # comparisons, 150 (15 groups) for the other ablations, 100 for Table I/III's standard.
+    # 24 worlds give 34 whole-floor groups of 10; the first 30 (300 lifelong episodes) for
+    # the main comparisons, 15 (150) for the other ablations, 10 (100) for Table I/III's
+    # standard setting: about 85 min on 2 cores.
     "paper": Preset(24, 10, 500, 160, 120, {
         LIFELONG: PAPER_LIFELONG_MAIN + PAPER_LIFELONG_OTHERS,
         STANDARD: ("oval", "vlfm-like", "goat-like")},
-        {LIFELONG: dict.fromkeys(PAPER_LIFELONG_OTHERS, 15),
+        {LIFELONG: {**dict.fromkeys(PAPER_LIFELONG_MAIN, 30),
+                    **dict.fromkeys(PAPER_LIFELONG_OTHERS, 15)},
          STANDARD: dict.fromkeys(("oval", "vlfm-like", "goat-like"), 10)}),
 }
 
@@ -113,6 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal-wordings", type=Path, nargs="?", const=DEFAULT_WORDINGS,
                    help="type each goal as a random wording of its category from this set "
                         "(default set when no path is given; same wording for every method)")
+    p.add_argument("--no-wordnet", action="store_true",
+                   help="leave WordNet out of goal resolution even where its data is "
+                        "installed (by default it answers goals the lexicon does not know, "
+                        "as in the memory node)")
     p.add_argument("--noise", type=float, default=1.0, help="labeller noise scale")
     p.add_argument("--resolution", type=_resolution, help="camera WxH (preset: 160x120)")
     p.add_argument("--max-steps", type=int, help="step budget per goal (preset)")
@@ -164,7 +171,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         max_steps=args.max_steps or preset.max_steps, noise=args.noise,
         vocabulary=str(args.vocabulary) if args.vocabulary else None,
         lexicon=str(args.lexicon) if args.lexicon else None,
-        goal_wordings=str(args.goal_wordings) if args.goal_wordings else None)
+        goal_wordings=str(args.goal_wordings) if args.goal_wordings else None,
+        wordnet=not args.no_wordnet and WordNetLayer().available())
     if args.setting is not None:
         chosen = SETTINGS if args.setting == "both" else (args.setting,)
         plan = {s: tuple(args.methods or preset.methods.get(s, TABLE_METHODS))

@@ -36,8 +36,14 @@ from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
 from oval_ros.benchmark.records import TIMED_MODULES, EpisodeRecord
 from oval_ros.detections import Detection
 from oval_ros.goals.wordings import load_wordings, wording_for
+from oval_ros.memory.concepts import LabelConcepts
 from oval_ros.memory.preprocess import normalise_label
-from oval_ros.memory.synonyms import LexiconLayer, SynonymProvider, SynonymResult
+from oval_ros.memory.synonyms import (
+    LexiconLayer,
+    SynonymProvider,
+    SynonymResult,
+    WordNetLayer,
+)
 from oval_ros.navigation.agent import AgentConfig
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Candidate, EndReason, TargetKind
@@ -87,6 +93,17 @@ class GoalOnlySynonyms(SynonymProvider):
         return SynonymResult(normalise_label(goal), (), ())
 
 
+def worker_wordnet() -> WordNetLayer:
+    """The WordNet layer of a run that uses it: a worker without the data refuses the task
+    rather than resolve goals differently from the others."""
+    layer = WordNetLayer()
+    if not layer.available():
+        raise RuntimeError(f"this run uses WordNet, but this worker has no prepared WordNet "
+                           f"data ({layer.wordnet_dir}); run ./scripts/setup.sh after "
+                           "apt-get install wordnet-base wordnet-sense-index")
+    return layer
+
+
 class BenchSystem(InProcessSystem):
     """The harness plus timing, goal-visibility tracking and the benchmark's switches."""
 
@@ -97,6 +114,7 @@ class BenchSystem(InProcessSystem):
         seed: int,
         vocabulary: Vocabulary | None = None,
         lexicon: Path | None = None,
+        wordnet: bool = False,
     ) -> None:
         super().__init__(world, config.system, seed)
         self.switches = config.bench
@@ -108,8 +126,10 @@ class BenchSystem(InProcessSystem):
             self.labeller = AutoLabeller(vocab, config.system.labeller, seed)
         if not config.bench.use_synonyms:
             self.synonyms = GoalOnlySynonyms()
-        elif lexicon is not None:
-            self.synonyms = SynonymProvider(LexiconLayer(lexicon))
+        elif lexicon is not None or wordnet:
+            self.synonyms = SynonymProvider(LexiconLayer(lexicon) if lexicon else None,
+                                            [worker_wordnet()] if wordnet else [])
+            self.memory.concepts = LabelConcepts(self.synonyms.lexicon)
         self.min_visible_pixels = config.system.labeller.min_pixels
         self.timing: dict[str, float] = dict.fromkeys(TIMED_MODULES, 0.0)
         self.goal_seen_frame = -1
@@ -236,6 +256,9 @@ class RunSettings:
     # A goal-wording set (oval_ros/goals/wordings.py): each episode's goal is typed as a
     # random wording of its category (seeded by episode, the same for every method).
     goal_wordings: str | None = None
+    # The WordNet layer for goals the lexicon does not know, as the memory node's default
+    # (use_wordnet) where its data is installed; the head decides, so every worker agrees.
+    wordnet: bool = False
 
     def base_config(self) -> MethodConfig:
         """The common configuration the methods' overrides apply to."""
@@ -343,7 +366,8 @@ def run_group_task(task: GroupTask) -> list[EpisodeRecord]:
     if task.setting == LIFELONG:
         key = f"{task.group.scene}@{task.group.floor_z:g}"
         seed = stream_seed(s.seed, task.group_index)
-        with BenchSystem(world, config, seed, vocabulary, lexicon) as system:
+        with BenchSystem(world, config, seed, vocabulary, lexicon,
+                         s.wordnet) as system:
             for i, ep in enumerate(task.group.episodes):
                 if i == 0:
                     start = _start(ep)
@@ -360,7 +384,8 @@ def run_group_task(task: GroupTask) -> list[EpisodeRecord]:
     elif task.setting == STANDARD:
         for i, ep in enumerate(task.group.episodes):
             seed = stream_seed(s.seed, task.group_index, i)
-            with BenchSystem(world, config, seed, vocabulary, lexicon) as system:
+            with BenchSystem(world, config, seed, vocabulary, lexicon,
+                             s.wordnet) as system:
                 result = system.run_episode(ep.goal_category, ep.episode_id, _start(ep),
                                             ep.floor, typed(i, ep) or None)
                 records.append(_record(task, ep, i, _start(ep), True, system, result,

@@ -240,7 +240,9 @@ def render_markdown(records: Sequence[EpisodeRecord], info: RunInfo, figure: str
         f"{info.episodes} episodes per (method, setting) (see 'Every method'); seed {s.seed}",
         f"- camera {s.width}x{s.height}, step budget {s.max_steps}, labeller noise scale "
         f"{s.noise}, vocabulary {s.vocabulary or 'packaged'}, lexicon "
-        f"{s.lexicon or 'packaged'}",
+        f"{s.lexicon or 'packaged'}; goals resolved by lexicon, spelling, embedding"
+        f"{', WordNet' if s.wordnet else ' (no WordNet)'}"
+        f"{f'; typed as wordings from {s.goal_wordings}' if s.goal_wordings else ''}",
         f"- SR and SPL in %, mean [95 % percentile-bootstrap interval, {boot.resamples} "
         f"resamples, seed {boot.seed}]", "",
         "## Table I — methods (cf. paper Table I lifelong, Table III standard)", "",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
@@ -83,13 +84,27 @@ class MemoryEntry:
     rejections: int = 0
 
 
-def top_label(labels: dict[str, float]) -> str:
-    """The label with the most evidence (the first seen among equals); "" for none."""
+def _heaviest(weights: dict[str, float]) -> str:
+    """The key with the most weight (the first seen among equals); "" for none."""
     best, best_w = "", 0.0
-    for label, weight in labels.items():
+    for key, weight in weights.items():
         if weight > best_w:
-            best, best_w = label, weight
+            best, best_w = key, weight
     return best
+
+
+def top_label(labels: dict[str, float], concept: Callable[[str], str] | None = None) -> str:
+    """S_i: the label with the most evidence; with ``concept`` (label -> the concept it
+    names, see :mod:`oval_ros.memory.concepts`) the heaviest label of the concept with the
+    most summed evidence, so "sofa" + "brown sofa" + "couch" outweigh one "coffee table"."""
+    if concept is None:
+        return _heaviest(labels)
+    totals: dict[str, float] = {}
+    for label, weight in labels.items():
+        key = concept(label)
+        totals[key] = totals.get(key, 0.0) + weight
+    best = _heaviest(totals)
+    return _heaviest({k: w for k, w in labels.items() if concept(k) == best})
 
 
 def observation_weight(score: float, confidence: float, config: EvidenceConfig) -> float:
@@ -125,16 +140,17 @@ def add_view(entry: MemoryEntry, histogram: NDArray[np.float32], config: Evidenc
 
 
 def merge_entry(stored: MemoryEntry, new: MemoryEntry, config: EntryConfig,
-                evidence: EvidenceConfig | None = None) -> bool:
+                evidence: EvidenceConfig | None = None,
+                concept: Callable[[str], str] | None = None) -> bool:
     """Merge observation j (``new``) into the matched entry i (``stored``).
 
     The paper's rule for H, C and I: if C_i ≤ C_j, H_i, C_i ← H_j, C_j and I_i is refined
     by I_j (j's crops appended, oldest dropped past N); if C_i > C_j i's stay and the crops
     follow ``config.add_crops_when_weaker``. Ours: X becomes the evidence-weighted mean of
     the views' positions (one view's X jumps by decimetres around a large object), j's label
-    evidence is added to i's distribution and S_i is its top label, the extent is averaged
-    over untruncated views, and j's scene view is kept when it is a novel one. The
-    observation count and last-seen stamp advance. Returns whether H_i, C_i were replaced.
+    evidence is added to i's distribution and S_i is its top label (by ``concept``), the
+    extent is averaged over untruncated views, and j's scene view is kept when it is a novel
+    one. The observation count and last-seen stamp advance. Returns whether H_i, C_i were replaced.
     """
     overwrite = stored.confidence <= new.confidence
     if overwrite:
@@ -149,7 +165,7 @@ def merge_entry(stored: MemoryEntry, new: MemoryEntry, config: EntryConfig,
     stored.position_weight = total
     for label, weight in new.labels.items():
         stored.labels[label] = stored.labels.get(label, 0.0) + weight
-    stored.label = top_label(stored.labels)
+    stored.label = top_label(stored.labels, concept)
     merge_extent(stored, new)
     for view in new.views:
         add_view(stored, view, evidence or EvidenceConfig())
@@ -169,7 +185,8 @@ def merge_extent(stored: MemoryEntry, new: MemoryEntry) -> None:
         stored.extent = max(stored.extent, new.extent)
 
 
-def reject_terms(entry: MemoryEntry, names: list[str], config: EvidenceConfig) -> list[str]:
+def reject_terms(entry: MemoryEntry, names: list[str], config: EvidenceConfig,
+                 concept: Callable[[str], str] | None = None) -> list[str]:
     """"This entry is not a <goal>": multiply the weight of each label in ``names`` (the
     labels naming the goal) by ``rejection_factor``; labels left with no weight go. Returns
     the labels that went."""
@@ -183,6 +200,6 @@ def reject_terms(entry: MemoryEntry, names: list[str], config: EvidenceConfig) -
         else:
             del entry.labels[label]
             gone.append(label)
-    entry.label = top_label(entry.labels)
+    entry.label = top_label(entry.labels, concept)
     entry.rejections += 1
     return gone

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
+from oval_ros.memory.concepts import default_concepts
 from oval_ros.memory.descriptors import (
     Box,
     DescriptorConfig,
@@ -155,8 +156,11 @@ class MemoryStore:
         db_path: str | Path | None = None,
         scene_key: str = "default",
         matcher: FeatureMatcher | None = None,
+        concepts: Callable[[str], str] | None = None,
     ) -> None:
         self.config = config or MemoryConfig()
+        # label -> concept: S_i sums synonymous evidence (shipped lexicon unless given).
+        self.concepts = concepts or default_concepts()
         self.preprocessor = LabelPreprocessor(self.config.labels)
         self.matcher: FeatureMatcher = matcher or OpenCVMatcher(self.config.features)
         self.db = MemoryDB(db_path, self.config.synchronous) if db_path is not None else None
@@ -262,7 +266,8 @@ class MemoryStore:
             return None
         names = labels_naming(goal, synonyms, self._index, self.preprocessor)
         discounted = sorted(names & set(entry.labels))
-        for label in reject_terms(entry, discounted, self.config.evidence):
+        for label in reject_terms(entry, discounted, self.config.evidence,
+                                  self.concepts):
             self._index.remove(entry_id, label)
         self._touch(entry_id)
         if self.db:
@@ -460,7 +465,8 @@ class MemoryStore:
         for e in self._near(stored, touched):
             pair = self._pair(e, stored, frame)
             if pair is not None and pair[0] <= pair[1]:
-                merge_entry(stored, e, self.config.entry, self.config.evidence)
+                merge_entry(stored, e, self.config.entry, self.config.evidence,
+                            self.concepts)
                 stored.first_seen = min(stored.first_seen, e.first_seen)
                 stored.rejections += e.rejections
                 self._entries.pop(e.id)
@@ -517,7 +523,7 @@ class MemoryStore:
                touched: set[int] | None = None, frame: Frame | None = None) -> Outcome:
         before = stored.crops_total
         old_labels = set(stored.labels)
-        merge_entry(stored, new, self.config.entry, self.config.evidence)
+        merge_entry(stored, new, self.config.entry, self.config.evidence, self.concepts)
         for label in stored.labels:
             if label not in old_labels:
                 self._index.add(stored.id, label)

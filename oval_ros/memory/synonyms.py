@@ -169,6 +169,14 @@ class WordNetLayer:
                 self._reader = WordNetCorpusReader(str(self.wordnet_dir.resolve()), None)
         return self._reader
 
+    def available(self) -> bool:
+        """Whether the prepared data is there and readable (loads it)."""
+        try:
+            self._load()
+        except LayerUnavailableError:
+            return False
+        return True
+
     def knows(self, word: str) -> bool:
         """Whether WordNet has the word in any part of speech (a real English word)."""
         return bool(self._load().synsets(word.replace(" ", "_")))

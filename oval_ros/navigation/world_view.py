@@ -15,6 +15,7 @@ from typing import Protocol
 
 from oval_ros.mapping.frontiers import Frontier, FrontierConfig, extract_frontiers
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
+from oval_ros.memory.concepts import default_concepts
 from oval_ros.memory.entry import EvidenceConfig, MemoryEntry, reject_terms
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import (
@@ -138,11 +139,13 @@ class MirrorWorldView:
     def __init__(self, map_config: ObstacleMapConfig,
                  on_reject: Callable[[int, Sequence[str]], None] | None = None,
                  query_config: QueryConfig | None = None,
-                 evidence: EvidenceConfig | None = None) -> None:
+                 evidence: EvidenceConfig | None = None,
+                 concepts: Callable[[str], str] | None = None) -> None:
         self.map_config = map_config
         self.on_reject = on_reject
         self.query_config = query_config or QueryConfig()
         self.evidence = evidence or EvidenceConfig()
+        self.concepts = concepts or default_concepts()  # as the memory node's S_i
         self._map = ObstacleMap(map_config)
         self._versions = 0
         self._frontiers: list[Frontier] = []
@@ -234,5 +237,6 @@ class MirrorWorldView:
     def _apply_rejection(self, entry: MemoryEntry, terms: Sequence[str]) -> None:
         """What :meth:`MemoryStore.reject` does to the entry, on the mirror."""
         names = labels_naming(terms[0], terms[1:], self._index, self._preprocessor)
-        for label in reject_terms(entry, sorted(names & set(entry.labels)), self.evidence):
+        for label in reject_terms(entry, sorted(names & set(entry.labels)), self.evidence,
+                                  self.concepts):
             self._index.remove(entry.id, label)
