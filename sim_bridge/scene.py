@@ -107,7 +107,7 @@ def build_scene(world: World, config: SceneConfig | None = None) -> Scene:
     obstacles: set[int] = set()
     # TinyRenderer draws bodies in creation order with a depth test: nearest-first
     # (objects, then walls, then floors and ceilings) rejects hidden pixels before shading
-    # them. The images are the same bit for bit; rendering is 3-8 % faster.
+    # them. The images are the same bit for bit; rendering is 2-8 % faster.
     object_bodies = {}
     for obj in world.objects:
         uid = _compound(obj.parts, client) if len(obj.parts) > 1 else _single(obj.parts[0],
