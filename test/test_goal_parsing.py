@@ -111,3 +111,26 @@ def test_typing_mistakes_resolve_through_the_spelling_layer() -> None:
     assert resolver.resolve("chain").goal == "chain"
     assert resolver.resolve("cap").goal == "cap"
     assert GoalResolver(spelling=False).resolve("toliet").goal == "toliet"
+
+
+class ListedLayer:
+    """A WordNet stand-in that answers one fixed synset's lemmas."""
+
+    name = "wordnet"
+
+    def __init__(self, lemmas: list[str]) -> None:
+        self.lemmas = lemmas
+
+    def synonyms(self, goal: str) -> list[str]:
+        return list(self.lemmas)
+
+
+def test_wordnet_compound_outweighs_its_bare_head() -> None:
+    # WordNet's "loo": water closet, closet, W.C.; "closet" alone is a wardrobe word.
+    loo = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
+        ["water closet", "closet", "W.C.", "loo"])]), spelling=False).resolve("the loo")
+    assert (loo.goal, loo.via) == ("toilet", "wordnet")
+    # Two concepts named by whole lemmas stay ambiguous: searched as typed.
+    both = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
+        ["toilet", "wardrobe"])]), spelling=False).resolve("loo")
+    assert (both.goal, both.via) == ("loo", "")

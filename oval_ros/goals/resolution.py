@@ -6,7 +6,9 @@ lexicon concept by the first of these that answers (``via``):
 1. ``lexicon``: the head is a lexicon term;
 2. ``spelling``: after correcting typing mistakes against the lexicon's words
    (:mod:`oval_ros.goals.spelling`; words WordNet knows are never corrected);
-3. ``wordnet``: the head's WordNet lemmas hold terms of exactly one lexicon concept;
+3. ``wordnet``: the head's WordNet lemmas hold terms of exactly one lexicon concept (a
+   lemma that is the bare head of another, "closet" beside "water closet", is that
+   compound's short form and does not count on its own);
 4. ``embedding``: the head phrase's nearest concept by text embedding, when the calibrated
    rule accepts it (:mod:`oval_ros.goals.embedding`).
 
@@ -116,7 +118,8 @@ class GoalResolver:
         group = lexicon.group(parsed.head) if via else ()
         skipped = dict(expansion.skipped)
         if not group:
-            concepts = {lexicon.group(t)[0] for t in expansion.synonyms if lexicon.knows(t)}
+            concepts = {lexicon.group(t)[0] for t in _compounds_over_heads(expansion.synonyms)
+                        if lexicon.knows(t)}
             if len(concepts) == 1 and "wordnet" in expansion.layers:
                 group, via = lexicon.group(concepts.pop()), "wordnet"
         if not group and self.concepts is not None:
@@ -165,3 +168,11 @@ class GoalResolver:
         except EmbeddingUnavailableError:
             return []
         return sorted(found, key=lambda label: (-found[label], label))
+
+
+def _compounds_over_heads(terms: tuple[str, ...]) -> list[str]:
+    """``terms`` without those that are the last word of another term: a synset's "closet"
+    beside its "water closet" (the British "loo") is the compound's short form, so it
+    must not add the wardrobe concept to the toilet one."""
+    return [t for t in terms if not any(o.endswith(" " + t) for o in terms)]
+
