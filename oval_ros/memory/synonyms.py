@@ -21,6 +21,7 @@ of ``/usr/share/wordnet`` into
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import re
@@ -155,18 +156,7 @@ class WordNetLayer:
         if self._reader is None:
             if self.wordnet_dir is None or not (self.wordnet_dir / "lexnames").is_file():
                 raise LayerUnavailableError(f"no prepared WordNet directory ({self.wordnet_dir})")
-            try:
-                import nltk
-                from nltk.corpus.reader.wordnet import WordNetCorpusReader
-            except ImportError as exc:
-                raise LayerUnavailableError(f"nltk not importable: {exc}") from exc
-            # nltk only reads corpora under a root on its data path (NLTK_DATA included).
-            root = str(self.wordnet_dir.resolve().parent.parent)
-            if root not in nltk.data.path:
-                nltk.data.path.append(root)
-            with warnings.catch_warnings():  # "multilingual functions are not available"
-                warnings.simplefilter("ignore", UserWarning)
-                self._reader = WordNetCorpusReader(str(self.wordnet_dir.resolve()), None)
+            self._reader = _wordnet_reader(self.wordnet_dir.resolve())
         return self._reader
 
     def available(self) -> bool:
@@ -188,6 +178,24 @@ class WordNetLayer:
             return []
         names = [n.replace("_", " ") for n in synsets[0].lemma_names()]
         return names[: self.max_terms]
+
+
+@functools.cache
+def _wordnet_reader(directory: Path) -> Any:
+    """One reader per prepared directory and process: building it parses the whole
+    database (seconds), and a benchmark builds a layer for every episode."""
+    try:
+        import nltk
+        from nltk.corpus.reader.wordnet import WordNetCorpusReader
+    except ImportError as exc:
+        raise LayerUnavailableError(f"nltk not importable: {exc}") from exc
+    # nltk only reads corpora under a root on its data path (NLTK_DATA included).
+    root = str(directory.parent.parent)
+    if root not in nltk.data.path:
+        nltk.data.path.append(root)
+    with warnings.catch_warnings():  # "multilingual functions are not available"
+        warnings.simplefilter("ignore", UserWarning)
+        return WordNetCorpusReader(str(directory), None)
 
 
 _PROMPT = (
