@@ -91,6 +91,8 @@ def test_wordnet_layer_on_debian_data(tmp_path: Path) -> None:
     known = provider.expand("monitor")
     assert known.layers == ("lexicon",) and "proctor" not in known.synonyms
     assert known.skipped["wordnet"] == "lexicon answered"
+    # Building a reader parses the whole database: one per directory and process.
+    assert WordNetLayer(target)._load() is WordNetLayer(target)._load()
 
 
 class ChatHandler(BaseHTTPRequestHandler):
