@@ -186,6 +186,8 @@ def test_wordnet_answers_only_goals_the_lexicon_lacks_in_the_harness() -> None:
         resolver = GoalResolver(system.synonyms)
         assert (resolver.resolve("telly").goal, resolver.resolve("telly").via) == ("tv",
                                                                                   "wordnet")
+        # WordNet identifies the concept; the search is the concept's (no "stool", "pot").
+        assert resolver.resolve("john").terms == resolver.resolve("toilet").terms
         tv = system.synonyms.expand("tv")
         assert tv.layers == ("lexicon",) and tv.skipped["wordnet"] == "lexicon answered"
     with BenchSystem(generate_world(4), config, 0) as system:  # the default: no WordNet

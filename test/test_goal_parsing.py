@@ -130,6 +130,12 @@ def test_wordnet_compound_outweighs_its_bare_head() -> None:
     loo = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
         ["water closet", "closet", "W.C.", "loo"])]), spelling=False).resolve("the loo")
     assert (loo.goal, loo.via) == ("toilet", "wordnet")
+    # The lemmas identify the concept; the search is the concept's, as for "toilet" itself
+    # ("john"'s "stool" and "pot" would send the robot to chairs and plants).
+    john = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
+        ["toilet", "can", "commode", "pot", "stool"])]), spelling=False).resolve("john")
+    assert john.via == "wordnet" and john.terms == loo.terms
+    assert john.terms == GoalResolver(spelling=False).resolve("toilet").terms
     # Two concepts named by whole lemmas stay ambiguous: searched as typed.
     both = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
         ["toilet", "wardrobe"])]), spelling=False).resolve("loo")

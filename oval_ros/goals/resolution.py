@@ -8,7 +8,8 @@ lexicon concept by the first of these that answers (``via``):
    (:mod:`oval_ros.goals.spelling`; words WordNet knows are never corrected);
 3. ``wordnet``: the head's WordNet lemmas hold terms of exactly one lexicon concept (a
    lemma that is the bare head of another, "closet" beside "water closet", is that
-   compound's short form and does not count on its own);
+   compound's short form and does not count on its own); the lemmas only identify the
+   concept, the search is the concept's terms;
 4. ``embedding``: the head phrase's nearest concept by text embedding, when the calibrated
    rule accepts it (:mod:`oval_ros.goals.embedding`).
 
@@ -129,7 +130,11 @@ class GoalResolver:
         goal = group[0] if group else expansion.goal
         ordered = [*group] if group else [expansion.goal]
         sources = dict.fromkeys(ordered, via) if group else {expansion.goal: PARSED}
-        for term in expansion.synonyms:
+        # For a head the lexicon does not know, the other layers' answers only identified
+        # the concept: once identified, the search is the concept's terms, as for its own
+        # name ("john"'s WordNet lemmas "stool" and "pot" would find chairs and plants).
+        extras = expansion.synonyms if not group or lexicon.knows(parsed.head) else ()
+        for term in extras:
             if term not in sources:
                 ordered.append(term)
                 sources[term] = expansion.sources.get(term, PARSED)
