@@ -180,4 +180,3 @@ def _compounds_over_heads(terms: tuple[str, ...]) -> list[str]:
     beside its "water closet" (the British "loo") is the compound's short form, so it
     must not add the wardrobe concept to the toilet one."""
     return [t for t in terms if not any(o.endswith(" " + t) for o in terms)]
-
