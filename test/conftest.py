@@ -54,6 +54,16 @@ def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[],
     return predicate()
 
 
+# What run_node's GIL-free watchdog prints before it exits 1 (a teardown hung inside rmw).
+TEARDOWN_CUT = "Timeout (0:00:07)!"
+
+
+def clean_exit(code: int | None, log: str) -> bool:
+    """A node's exit after Ctrl-C as run_node promises it: 0, or 1 where the watchdog cut a
+    DDS teardown that hung inside rmw (README, "Ctrl-C always ends a node")."""
+    return code == 0 or (code == 1 and TEARDOWN_CUT in log)
+
+
 class Probe:
     """An rclpy node on a private Context, spun by the test itself."""
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, Probe, Processes, executable
+from conftest import ROOT, Probe, Processes, clean_exit, executable, wait_until
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from oval_interfaces.srv import SimStep
@@ -112,16 +112,25 @@ class Rig:
 def rig(processes: Processes, probe: Probe, request: pytest.FixtureRequest) -> Rig:
     """A base_controller in a fresh namespace, its fake base, and a client of its service.
 
-    A STOP first: its answer needs odometry and a depth frame taken after it, so the
-    whole chain is up before the test's own requests."""
+    A STOP first, repeated until it succeeds (the service can be found before the odom
+    subscription has matched): its answer needs odometry and a depth frame taken after it,
+    so the whole chain is up before the test's own requests."""
     ns = f"/bc{os.getpid()}_{next(_namespaces)}"
     base = FakeBase(probe, ns, getattr(request, "param", None))
     processes.start([executable("base_controller"), "--ros-args", "-r", f"__ns:={ns}",
                      "--params-file", str(ROOT / "config" / "base_controller.yaml")],
                     "base_controller")
     client = probe.node.create_client(SimStep, f"{ns}/base_controller/execute")
-    warm = _call(probe, client, SimStep.Request.STOP, timeout=30)
-    assert warm.success and not warm.collided, processes.log_text("base_controller")
+    answers = []
+
+    def warmed_up() -> bool:
+        answers.append(_call(probe, client, SimStep.Request.STOP, timeout=30))
+        return bool(answers[-1].success)
+
+    assert wait_until(warmed_up, 30, lambda: probe.wait(lambda: False, 0.2)), (
+        answers[-1].message, processes.log_text("base_controller"))
+    warm = answers[-1]
+    assert not warm.collided
     return Rig(base, client, warm.step_count)
 
 
@@ -228,7 +237,7 @@ def test_shutdown_mid_action_sends_zero_twist(
     assert probe.wait(lambda: any(wz > 0.3 for _, wz in base.cmds), 10), base.cmds
     proc = processes.procs[0][0]
     proc.send_signal(signal.SIGINT)
-    assert probe.wait(lambda: proc.poll() is not None, 10)
+    assert probe.wait(lambda: proc.poll() is not None, 10), processes.log_text("base_controller")
     log = processes.log_text("base_controller")
-    assert proc.returncode == 0, log
+    assert clean_exit(proc.returncode, log), log
     assert probe.wait(lambda: base.cmds[-1] == (0.0, 0.0), 2.0), (base.cmds[-5:], log)

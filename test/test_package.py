@@ -10,7 +10,7 @@ from importlib.metadata import distribution
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, Probe, Processes, executable
+from conftest import ROOT, Probe, Processes, clean_exit, executable
 
 NODES = {
     "sim_bridge": "sim_bridge",
@@ -56,13 +56,12 @@ def test_tools_answer_help(name: str) -> None:
 
 @pytest.mark.parametrize("name", sorted(NODES))
 def test_nodes_start_and_stop_cleanly(name: str, processes: Processes, probe: Probe) -> None:
-    proc = processes.start([executable(name)], name)
+    processes.start([executable(name)], name)
     assert probe.wait(lambda: NODES[name] in probe.node.get_node_names(), 30), (
         processes.log_text(name)
     )
     codes = processes.stop_all()
-    assert codes[name] == 0, processes.log_text(name)
-    assert proc.returncode == 0
+    assert clean_exit(codes[name], processes.log_text(name)), processes.log_text(name)
 
 
 def test_colcon_builds_both_packages(tmp_path: Path) -> None:

@@ -27,7 +27,7 @@ from typing import Any
 import pytest
 import yaml
 from action_msgs.msg import GoalStatus
-from conftest import ROOT, Probe, Processes, executable
+from conftest import ROOT, Probe, Processes, clean_exit, executable
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from oval_interfaces.action import FindObject
@@ -174,7 +174,9 @@ def stop_base_controller(processes: Processes) -> None:
     /clock; processes.stop_all() stops every node at once.)"""
     proc = next(p for p, log in processes.procs if log.stem == "base_controller")
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=30) == 0, tail(processes, "base_controller")
+    code = proc.wait(timeout=30)
+    assert clean_exit(code, processes.log_text("base_controller")), tail(processes,
+                                                                          "base_controller")
 
 
 def tail(processes: Processes, name: str, lines: int = 12) -> str:

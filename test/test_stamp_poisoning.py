@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import Probe, Processes, executable
+from conftest import Probe, Processes, clean_exit, executable
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.msg import Detection, Detections, MemoryEntryArray
@@ -165,4 +165,5 @@ def test_future_stamps_are_refused_and_a_time_restart_resyncs(
                       10), "the snapshot follows within snapshot_period"
     assert [e.label for e in entries[-1].entries] == ["grey couch"]
     codes = processes.stop_all()
-    assert codes == {"mapping": 0, "memory": 0}, codes
+    assert set(codes) == {"mapping", "memory"}, codes
+    assert all(clean_exit(code, processes.log_text(name)) for name, code in codes.items()), codes

@@ -3,7 +3,9 @@ callbacks, and a clean main()."""
 
 from __future__ import annotations
 
+import faulthandler
 import functools
+import gc
 import inspect
 import math
 import os
@@ -179,6 +181,7 @@ def run_node(
     """
     rclpy.init(args=args)
     node: Node | None = None
+    executor: Executor | None = None
     try:
         node = factory()
         executor = executor_factory()
@@ -190,21 +193,33 @@ def run_node(
         if rclpy.ok():
             raise
     finally:
-        # A rare hang in DDS teardown (seen once in ~200 interrupted nodes) would keep the
-        # process alive after Ctrl-C: past TEARDOWN_LIMIT_S it exits without waiting.
-        # Nothing is lost by that: every callback has returned, files are committed.
+        # A rare hang in DDS teardown would keep the process alive after Ctrl-C. Past
+        # TEARDOWN_LIMIT_S a Python timer exits 0 without waiting (nothing is lost: every
+        # callback has returned, files are committed). A hang inside rmw holds the GIL,
+        # which stops that timer: faulthandler's C thread then prints every thread's
+        # traceback and exits 1, TEARDOWN_GRACE_S later.
         watchdog = threading.Timer(TEARDOWN_LIMIT_S, _abandon_teardown)
         watchdog.daemon = True
         watchdog.start()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        watchdog.cancel()
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S + TEARDOWN_GRACE_S, exit=True)
+        try:
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+            # The last references to the context go here, so its DDS participant is
+            # deleted while watched, not later at interpreter exit.
+            node = executor = None
+            gc.collect()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
+            watchdog.cancel()
 
 
 # Longest wait for destroy_node + shutdown after spinning stopped (s); a healthy node takes
 # about 0.3 s here.
 TEARDOWN_LIMIT_S = 5.0
+# Extra wait before the GIL-free watchdog ends a teardown hung inside rmw (s).
+TEARDOWN_GRACE_S = 2.0
 
 
 def _abandon_teardown() -> None:
