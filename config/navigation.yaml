@@ -45,3 +45,4 @@
     omega: 0.5                    # S = omega*phi + (1 - omega)*C (paper)
     verify_threshold: 0.4         # STOP iff S >= this ...
     verify_min_phi: 0.2           # ... and phi >= this (0 = the paper's rule: S alone)
+    verify_look_down: true        # an entry in none of the views: look again tilted down

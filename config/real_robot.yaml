@@ -57,6 +57,7 @@
     robot_radius: 0.22           # m; planning inflation: the base's 0.18 plus 4 cm for
                                  # localisation error (> base_controller's radius)
     max_steps: 500               # the paper's step budget per goal
+    verify_look_down: false      # the OAK-D cannot tilt: base_controller refuses LOOK_DOWN
 
 /**/mapping:
   ros__parameters:

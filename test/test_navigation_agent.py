@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, Occupa
 from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Candidate, EndReason, Percept, TargetKind
+from oval_ros.navigation.verification import VerificationConfig, describe
 from oval_ros.navigation.world_view import RememberedObject
 
 
@@ -55,11 +58,15 @@ class ScriptedView:
         return self.entries.pop(entry_id, None) is not None
 
 
-def drive(run: AgentRun, start: Percept, world: dict[str, object]) -> list[Action]:
-    """A toy kinematic robot: applies actions to a pose; detections from world['see']."""
-    import math
-
-    x, y, yaw = start.x, start.y, start.yaw
+def drive(run: AgentRun, start: Percept, world: dict[str, Any],
+          view: ScriptedView | None = None) -> list[Action]:
+    """A toy kinematic robot: applies actions to a pose (LOOK_DOWN / LOOK_UP tilt its camera
+    by 30° in [-60°, 30°] unless world['tilts'] is False). Each frame holds world['see'],
+    plus world['see_tilted'] while the camera is tilted down; the entries of ``view`` named
+    in world['observed'] (and world['observed_tilted'] while tilted down) gain an
+    observation per frame."""
+    x, y, yaw, tilt = start.x, start.y, start.yaw, start.tilt
+    step = math.radians(30)
     actions = []
     action = run.start(start)
     while action is not None:
@@ -69,12 +76,21 @@ def drive(run: AgentRun, start: Percept, world: dict[str, object]) -> list[Actio
         if action is Action.MOVE_FORWARD:
             x, y = x + 0.25 * math.cos(yaw), y + 0.25 * math.sin(yaw)
         elif action is Action.TURN_LEFT:
-            yaw += math.radians(30)
+            yaw += step
         elif action is Action.TURN_RIGHT:
-            yaw -= math.radians(30)
-        see = world.get("see")
-        dets = tuple(see) if isinstance(see, list) else ()
-        action = run.step(Percept(x, y, yaw, 0.0, False, dets, 100, 100))
+            yaw -= step
+        elif action in (Action.LOOK_UP, Action.LOOK_DOWN) and world.get("tilts", True):
+            sign = 1.0 if action is Action.LOOK_UP else -1.0
+            tilt = min(max(tilt + sign * step, -2 * step), step)
+        down = tilt < -1e-6
+        dets = tuple(world.get("see", [])) + tuple(world.get("see_tilted", []) if down else [])
+        if view is not None:
+            for i in [*world.get("observed", []), *(world.get("observed_tilted", [])
+                                                    if down else [])]:
+                if i in view.entries:  # not yet rejected
+                    c = view.entries[i]
+                    view.entries[i] = dataclasses.replace(c, observations=c.observations + 1)
+        action = run.step(Percept(x, y, yaw, tilt, False, dets, 100, 100))
     return actions
 
 
@@ -115,13 +131,74 @@ def test_failed_verification_rejects_the_entry_for_the_goal_and_marks_it_tried()
     lifelong = LifelongState()
     agent = OvalAgent(AgentConfig(max_steps=80), view, lifelong, seed=0)
     run = AgentRun(agent, "cup", [])
-    drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": []})
+    actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+                    {"see": [], "observed": [3]}, view)  # seen in the views, not as a cup
     assert view.rejected == [(3, ["cup"])] and (3, "cup") in lifelong.tried_candidates
     assert len(agent.verifications) == 1
     check = agent.verifications[0]
     assert check.phi == 0.0 and check.score == pytest.approx(0.25) and not check.passed
+    assert not check.inconclusive and Action.LOOK_DOWN not in actions
     assert run.outcome is not None and run.outcome.candidates_tried == 1
     assert not run.outcome.stopped
+
+
+LOW_CUP = Candidate(3, "cup", (-2.0, 0.0, 0.1), 0.5)
+TILTED_LOOK = [Action.LOOK_DOWN, Action.TURN_LEFT, Action.TURN_RIGHT, Action.TURN_RIGHT,
+               Action.TURN_LEFT, Action.LOOK_UP]
+
+
+def _verification_steps(actions: list[Action]) -> list[Action]:
+    """The actions from the first verification turn on (the first 12 turns after a move)."""
+    rest = actions[actions.index(Action.MOVE_FORWARD):]
+    first_turns = next(i for i in range(len(rest)) if rest[i:i + 12] == [Action.TURN_LEFT] * 12)
+    return rest[first_turns:]
+
+
+def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_and_not_rejected() -> None:
+    view = ScriptedView(free_room(), [LOW_CUP])
+    lifelong = LifelongState()
+    agent = OvalAgent(AgentConfig(max_steps=120), view, lifelong, seed=0)
+    run = AgentRun(agent, "cup", [])
+    actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {}, view)
+    assert _verification_steps(actions)[:18] == [Action.TURN_LEFT] * 12 + TILTED_LOOK
+    assert len(agent.verifications) == 1  # set aside for this goal: not tried again
+    check = agent.verifications[0]
+    assert check.inconclusive and not check.passed and "inconclusive" in describe(check)
+    assert view.rejected == [] and not lifelong.tried_candidates  # the memory keeps it as is
+    assert run.outcome is not None and run.outcome.candidates_tried == 1
+
+
+def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
+    view = ScriptedView(free_room(), [LOW_CUP])
+    agent = OvalAgent(AgentConfig(max_steps=120), view, LifelongState(), seed=0)
+    run = AgentRun(agent, "cup", [])
+    seen = [Detection("cup", 0.9, (40, 40, 60, 60))]
+    actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+                    {"see_tilted": seen, "observed_tilted": [3]}, view)
+    assert _verification_steps(actions) == [Action.TURN_LEFT] * 12 + TILTED_LOOK + [Action.STOP]
+    check = agent.verifications[0]
+    assert check.passed and check.phi > 0.9  # the three tilted views
+
+
+@pytest.mark.parametrize("how", ["camera cannot tilt", "look_down off"])
+def test_without_a_tilting_camera_the_inconclusive_test_ends_level(how: str) -> None:
+    view = ScriptedView(free_room(), [LOW_CUP])
+    look_down = how != "look_down off"
+    config = AgentConfig(max_steps=120, verification=VerificationConfig(look_down=look_down))
+    agent = OvalAgent(config, view, LifelongState(), seed=0)
+    run = AgentRun(agent, "cup", [])
+    actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+                    {"tilts": False}, view)
+    assert Action.LOOK_UP not in actions
+    assert actions.count(Action.LOOK_DOWN) == (1 if look_down else 0)  # tried once, no tilt
+    assert agent.verifications[0].inconclusive and view.rejected == []
+
+
+def test_a_camera_left_tilted_by_the_last_goal_is_levelled_first() -> None:
+    agent = OvalAgent(AgentConfig(max_steps=20), ScriptedView(free_room()), LifelongState(), 0)
+    run = AgentRun(agent, "cup", [])
+    actions = drive(run, Percept(0.0, 0.0, 0.0, -math.radians(60), False, (), 100, 100), {})
+    assert actions[:3] == [Action.LOOK_UP, Action.LOOK_UP, Action.TURN_LEFT]
 
 
 def test_without_verification_the_agent_stops_on_arrival() -> None:

@@ -80,6 +80,18 @@ def test_no_sighting_never_passes_unless_the_gate_is_off() -> None:
     assert verify(nothing, "cup", [], 0.8, paper).passed
 
 
+def test_a_failure_at_an_entry_in_none_of_the_views_is_inconclusive() -> None:
+    nothing = [View((), 100, 100)] * 12
+    seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
+    unseen = verify(nothing, "cup", [], 0.5, CFG, seen=False)
+    assert not unseen.passed and unseen.inconclusive
+    assert describe(unseen).startswith("verification inconclusive (the entry was in none")
+    assert not verify(nothing, "cup", [], 0.5, CFG).inconclusive  # seen: a rejection
+    # A pass is a pass: the goal's boxes count whichever entry they were merged into.
+    passed = verify(seen, "cup", [], 0.5, CFG, seen=False)
+    assert passed.passed and not passed.inconclusive
+
+
 def test_description_names_the_decision_and_its_numbers() -> None:
     seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
     assert describe(verify(seen, "cup", [], 0.1, CFG)) == (

@@ -81,7 +81,7 @@ def start_graph(processes: Processes, db: Path) -> None:
         "mapping": reliable,
         "memory": [*reliable, f"db_path:={db}"],
         "base_controller": [*common, *BASE],
-        "navigation": [*reliable, f"max_steps:={MAX_STEPS}",
+        "navigation": [*reliable, f"max_steps:={MAX_STEPS}", "verify_look_down:=false",
                        "action_service:=base_controller/execute"],
     }
     for name, extra in params.items():

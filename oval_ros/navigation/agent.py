@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
+from numpy.typing import NDArray
 
 from oval_ros.actions import Action
 from oval_ros.geometry import wrap_angle
@@ -100,6 +101,14 @@ class AgentConfig:
     random_walk_forward: int = 8
 
 
+# The tilted look of an inconclusive verification after the view facing the entry: a view
+# 30° to each side, back to facing (6 steps with LOOK_DOWN and LOOK_UP).
+_TILTED_SWEEP: tuple[tuple[Action, bool], ...] = (
+    (Action.TURN_LEFT, True), (Action.TURN_RIGHT, False), (Action.TURN_RIGHT, True),
+    (Action.TURN_LEFT, False),
+)
+
+
 class _BudgetSpentError(Exception):
     """The step budget ran out (unwinds the generator stack to ``run``)."""
 
@@ -143,6 +152,7 @@ class OvalAgent:
         self._preferences = tuple(preferences)
         self._begin(goal, synonyms, percept)
         try:
+            yield from self._level_camera()
             yield from self._look_around()
             while True:
                 chosen = self._select_candidate()
@@ -169,6 +179,19 @@ class OvalAgent:
         path = self._follower.path if self._follower is not None else None
         return [] if path is None else [(float(x), float(y)) for x, y in path.points]
 
+    def _level_camera(self) -> Steps:
+        """Tilt the camera back up where a tilted look was cut short by the last goal's
+        budget (only where verification may tilt it: a fixed camera's pitch is left alone)."""
+        if not self.config.verification.look_down:
+            return
+        for _ in range(3):
+            tilt = self._now.tilt
+            if tilt > -1e-6:
+                return
+            yield from self._act(Action.LOOK_UP)
+            if self._now.tilt <= tilt:
+                return
+
     def _look_around(self) -> Steps:
         """Turn 360° in place (12 × 30°), letting mapping and memory see all around."""
         self.phase = "looking_around"
@@ -179,7 +202,9 @@ class OvalAgent:
         """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
         candidate that cannot be reached is marked tried; at one that fails verification the
         memory is also told "this entry is not a <goal>" (its goal evidence is discounted;
-        the object stays remembered for other goals)."""
+        the object stays remembered for other goals). An inconclusive test (the entry was in
+        none of the views) leaves the memory alone and sets the entry aside for this goal
+        only: a later goal may see it from elsewhere."""
         target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
         self._target = target
         self.phase = "going_to_candidate"
@@ -196,8 +221,12 @@ class OvalAgent:
         if check.passed:
             self._reason = EndReason.VERIFIED
             return True
-        self.view.reject_entry(candidate.id, self._terms)
         self._failed_spots.append(candidate.xy)
+        if check.inconclusive:
+            self._unseen.add(candidate.id)
+            self._candidates_tried += 1
+            return False
+        self.view.reject_entry(candidate.id, self._terms)
         self._mark_tried(candidate)
         return False
 
@@ -231,11 +260,13 @@ class OvalAgent:
 
     # --- choices --------------------------------------------------------------------------
     def _untried_candidates(self) -> list[Candidate]:
-        """Memory hits for the goal minus tried ids and spots that failed verification."""
+        """Memory hits for the goal minus tried ids, entries set aside in this episode and
+        spots that failed verification."""
         r2 = self.config.failed_spot_radius ** 2
         return [
             c for c in self.view.candidates(self._terms, self._preferences)
             if (c.id, self._terms[0]) not in self.lifelong.tried_candidates
+            and c.id not in self._unseen
             and all((c.xy[0] - f[0]) ** 2 + (c.xy[1] - f[1]) ** 2 > r2
                     for f in self._failed_spots)
         ]
@@ -320,22 +351,52 @@ class OvalAgent:
 
     def _verify(self, candidate: Candidate) -> Generator[Action, Percept, VerificationResult]:
         """Turn 360° collecting K views, then S = ω·φ + (1 − ω)·C_i with the entry's
-        confidence as it stands after those views (they refresh the memory too)."""
+        confidence as it stands after those views (they refresh the memory too). When the
+        entry gained no observation in them and the test failed, look again with the camera
+        tilted down (where enabled and the camera tilts) and judge all views together."""
         cfg = self.config.verification
         self.phase = "verifying"
         views: list[View] = []
-        images = []
+        images: list[NDArray[np.uint8]] = []
+        before = self._entry_now(candidate)
         for _ in range(cfg.views):
             yield from self._act(Action.TURN_LEFT)
-            p = self._now
-            views.append(View(p.detections, p.image_width, p.image_height))
-            if p.rgb is not None:
-                images.append(p.rgb)
-        now = {c.id: c for c in self.view.candidates(self._terms, self._preferences)}
-        confidence = now[candidate.id].confidence if candidate.id in now else candidate.confidence
-        result = verify(views, self._goal, self._synonyms, confidence, cfg, self.endpoint, images)
+            self._keep_view(views, images)
+        result = self._judge(candidate, before, views, images)
+        if result.inconclusive and cfg.look_down:
+            tilt = self._now.tilt
+            yield from self._act(Action.LOOK_DOWN)
+            if self._now.tilt < tilt:  # a camera that cannot tilt leaves it where it was
+                self._keep_view(views, images)  # facing the entry
+                for turn, keep in _TILTED_SWEEP:
+                    yield from self._act(turn)
+                    if keep:
+                        self._keep_view(views, images)
+                yield from self._act(Action.LOOK_UP)
+                result = self._judge(candidate, before, views, images)
         self.verifications.append(result)
         return result
+
+    def _keep_view(self, views: list[View], images: list[NDArray[np.uint8]]) -> None:
+        p = self._now
+        views.append(View(p.detections, p.image_width, p.image_height))
+        if p.rgb is not None:
+            images.append(p.rgb)
+
+    def _entry_now(self, candidate: Candidate) -> Candidate | None:
+        """The candidate's entry as the memory holds it now (None: no longer a candidate)."""
+        now = self.view.candidates(self._terms, self._preferences)
+        return next((c for c in now if c.id == candidate.id), None)
+
+    def _judge(self, candidate: Candidate, before: Candidate | None, views: Sequence[View],
+               images: Sequence[NDArray[np.uint8]]) -> VerificationResult:
+        """Eq. 6 over ``views`` with the entry's C_i now; seen unless the entry is still a
+        candidate with no more observations than ``before``."""
+        now = self._entry_now(candidate)
+        confidence = (now or candidate).confidence
+        seen = now is None or before is None or now.observations > before.observations
+        return verify(views, self._goal, self._synonyms, confidence, self.config.verification,
+                      self.endpoint, images, seen)
 
     def _planning_map(self) -> ObstacleMap:
         """The view's map, plus the cells where forward moves bumped into something (marked
@@ -372,6 +433,7 @@ class OvalAgent:
         self._target = None
         self._reason = EndReason.STEP_BUDGET
         self._failed_spots: list[tuple[float, float]] = []
+        self._unseen: set[int] = set()
         self._bumps: list[tuple[float, float]] = []
         self._plan_cache = None
         self._trajectory: list[tuple[float, float]] = []

@@ -36,9 +36,10 @@ class Percept:
 
 @dataclass(frozen=True)
 class Candidate:
-    """A memory entry matching the goal: entry id, label S, position X (map, m), C, and
-    the share of its label evidence that names the goal, rounded down to the memory
-    query's share step (candidates rank by it before C)."""
+    """A memory entry matching the goal: entry id, label S, position X (map, m), C, the
+    share of its label evidence that names the goal, rounded down to the memory query's
+    share step (candidates rank by it before C), and how many observations it holds
+    (verification tells by it whether the entry was in any of its views)."""
 
     id: int
     label: str
@@ -46,6 +47,7 @@ class Candidate:
     confidence: float
     share: float = 1.0
     preferred: bool = False  # a label holds one of the goal's modifiers ("green")
+    observations: int = 0
 
     @property
     def xy(self) -> tuple[float, float]:

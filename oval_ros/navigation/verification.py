@@ -23,6 +23,13 @@ passes with no sighting at all, and C_i measures how central and large the box w
 whether its label was right. A wrong label (the labeller calls a vase "potted plant" now
 and then) makes an entry with a high C_i that then passed with the goal nowhere in the 12
 views. min_phi = 0 is the paper's rule.
+
+An entry that gained no observation during the views was in none of them (ours, not the
+paper's): the goal's absence from those views says nothing about it, so a failed test
+there is *inconclusive*, not a rejection. A low object under the camera's lower edge
+from the stand-off (a 0.46 m trash can seen from 0.7 m by a camera at 0.88 m) is the
+common case; the agent then looks again with the camera tilted down where the base can
+tilt (``look_down``), and leaves the entry's goal evidence as it was.
 """
 
 from __future__ import annotations
@@ -42,14 +49,16 @@ from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointCo
 @dataclass(frozen=True)
 class VerificationConfig:
     """ω (paper: 0.5), the stop threshold on S, the sighting gate on φ, the evidence's
-    reference box area as a fraction of the image, the number of views K (12 × 30° = 360°)
-    and the optional endpoint."""
+    reference box area as a fraction of the image, the number of views K (12 × 30° = 360°),
+    whether an inconclusive test looks again with the camera tilted down (LOOK_DOWN /
+    LOOK_UP: off for a base whose camera cannot tilt) and the optional endpoint."""
 
     omega: float = 0.5
     threshold: float = 0.4
     min_phi: float = 0.2
     area_ref_fraction: float = 0.003
     views: int = 12
+    look_down: bool = True
     use_vision_endpoint: bool = False
     endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
 
@@ -65,8 +74,9 @@ class View:
 
 @dataclass(frozen=True)
 class VerificationResult:
-    """φ, its source ("detections" or "endpoint"), S, the decision, the C_i used, and a note
-    on why the endpoint was not used when it was asked for."""
+    """φ, its source ("detections" or "endpoint"), S, the decision, the C_i used, a note
+    on why the endpoint was not used when it was asked for, and whether a failed test is
+    inconclusive (the entry was in none of the views: no rejection)."""
 
     phi: float
     source: str
@@ -74,6 +84,7 @@ class VerificationResult:
     passed: bool
     confidence: float = 0.0
     note: str = ""
+    inconclusive: bool = False
 
 
 def goal_terms(goal: str, synonyms: Sequence[str]) -> list[str]:
@@ -121,7 +132,10 @@ def passes(phi: float, score: float, config: VerificationConfig) -> bool:
 
 def describe(result: VerificationResult) -> str:
     """One log line: the decision, φ and its source, C_i and S."""
-    line = (f"verification {'passed' if result.passed else 'failed'}: phi {result.phi:.2f} "
+    verdict = ("passed" if result.passed
+               else "inconclusive (the entry was in none of the views)" if result.inconclusive
+               else "failed")
+    line = (f"verification {verdict}: phi {result.phi:.2f} "
             f"({result.source}), C {result.confidence:.2f}, S {result.score:.2f}")
     return f"{line}; {result.note}" if result.note else line
 
@@ -134,9 +148,12 @@ def verify(
     config: VerificationConfig,
     endpoint: VisionEndpoint | None = None,
     images: Sequence[NDArray[np.uint8]] = (),
+    seen: bool = True,
 ) -> VerificationResult:
     """φ from the endpoint when configured and it answers, else from the detections; then
-    S and the decision (:func:`passes`). ``images`` are the views' RGB frames (endpoint only)."""
+    S and the decision (:func:`passes`). ``images`` are the views' RGB frames (endpoint only);
+    ``seen``: whether the entry was observed in any of the views (a failure is inconclusive
+    when it was not)."""
     terms = goal_terms(goal, synonyms)
     phi: float | None = None
     source, note = "detections", ""
@@ -151,4 +168,6 @@ def verify(
     if phi is None:
         phi = detection_evidence(views, terms, config.area_ref_fraction)
     score = verification_score(phi, confidence, config.omega)
-    return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note)
+    passed = passes(phi, score, config)
+    return VerificationResult(phi, source, score, passed, confidence, note,
+                              inconclusive=not passed and not seen)

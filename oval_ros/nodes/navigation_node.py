@@ -146,6 +146,9 @@ TUNABLE: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
     ("verify_threshold", 0.4, "STOP iff S >= this", 0.0, 1.0),
     ("verify_min_phi", 0.2, "STOP also needs phi >= this (0 = the paper's rule: S alone)",
      0.0, 1.0),
+    ("verify_look_down", True, "an entry in none of the 12 views is looked at again with "
+     "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",
+     None, None),
 )
 # Applied at once; the others apply from the next goal.
 RUNTIME = {"sync_timeout", "step_timeout", "query_retry", "action_retry"}
@@ -175,7 +178,8 @@ def agent_config(values: dict[str, Any], use_vision_endpoint: bool,
         use_verification=v["use_verification"],
         verification=VerificationConfig(
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
-            use_vision_endpoint=use_vision_endpoint, endpoint=endpoint))
+            look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,
+            endpoint=endpoint))
 
 
 class _Reporter:
