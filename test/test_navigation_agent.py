@@ -137,7 +137,7 @@ def test_failed_verification_rejects_the_entry_for_the_goal_and_marks_it_tried()
     assert len(agent.verifications) == 1
     check = agent.verifications[0]
     assert check.phi == 0.0 and check.score == pytest.approx(0.25) and not check.passed
-    assert not check.inconclusive and Action.LOOK_DOWN not in actions
+    assert check.seen and Action.LOOK_DOWN not in actions
     assert run.outcome is not None and run.outcome.candidates_tried == 1
     assert not run.outcome.stopped
 
@@ -154,17 +154,18 @@ def _verification_steps(actions: list[Action]) -> list[Action]:
     return rest[first_turns:]
 
 
-def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_and_not_rejected() -> None:
+def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_before_rejection() -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
     lifelong = LifelongState()
     agent = OvalAgent(AgentConfig(max_steps=120), view, lifelong, seed=0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {}, view)
     assert _verification_steps(actions)[:18] == [Action.TURN_LEFT] * 12 + TILTED_LOOK
-    assert len(agent.verifications) == 1  # set aside for this goal: not tried again
+    assert len(agent.verifications) == 1
     check = agent.verifications[0]
-    assert check.inconclusive and not check.passed and "inconclusive" in describe(check)
-    assert view.rejected == [] and not lifelong.tried_candidates  # the memory keeps it as is
+    assert not check.passed and not check.seen and "none of the views" in describe(check)
+    # Unseen level and tilted down (a phantom): rejected as any failed entry.
+    assert view.rejected == [(3, ["cup"])] and (3, "cup") in lifelong.tried_candidates
     assert run.outcome is not None and run.outcome.candidates_tried == 1
 
 
@@ -181,7 +182,7 @@ def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
 
 
 @pytest.mark.parametrize("how", ["camera cannot tilt", "look_down off"])
-def test_without_a_tilting_camera_the_inconclusive_test_ends_level(how: str) -> None:
+def test_without_a_tilting_camera_the_unseen_entry_is_rejected_level(how: str) -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
     look_down = how != "look_down off"
     config = AgentConfig(max_steps=120, verification=VerificationConfig(look_down=look_down))
@@ -191,7 +192,7 @@ def test_without_a_tilting_camera_the_inconclusive_test_ends_level(how: str) -> 
                     {"tilts": False}, view)
     assert Action.LOOK_UP not in actions
     assert actions.count(Action.LOOK_DOWN) == (1 if look_down else 0)  # tried once, no tilt
-    assert agent.verifications[0].inconclusive and view.rejected == []
+    assert not agent.verifications[0].seen and view.rejected == [(3, ["cup"])]
 
 
 def test_a_camera_left_tilted_by_the_last_goal_is_levelled_first() -> None:

@@ -80,16 +80,15 @@ def test_no_sighting_never_passes_unless_the_gate_is_off() -> None:
     assert verify(nothing, "cup", [], 0.8, paper).passed
 
 
-def test_a_failure_at_an_entry_in_none_of_the_views_is_inconclusive() -> None:
+def test_an_entry_in_none_of_the_views_is_said_so() -> None:
     nothing = [View((), 100, 100)] * 12
-    seen = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
     unseen = verify(nothing, "cup", [], 0.5, CFG, seen=False)
-    assert not unseen.passed and unseen.inconclusive
-    assert describe(unseen).startswith("verification inconclusive (the entry was in none")
-    assert not verify(nothing, "cup", [], 0.5, CFG).inconclusive  # seen: a rejection
+    assert not unseen.passed and not unseen.seen
+    assert describe(unseen).endswith("S 0.25; the entry was in none of the views")
+    assert verify(nothing, "cup", [], 0.5, CFG).seen
     # A pass is a pass: the goal's boxes count whichever entry they were merged into.
-    passed = verify(seen, "cup", [], 0.5, CFG, seen=False)
-    assert passed.passed and not passed.inconclusive
+    boxes = [View((Detection("cup", 0.9, (0, 0, 10, 10)),), 100, 100)]
+    assert verify(boxes, "cup", [], 0.5, CFG, seen=False).passed
 
 
 def test_description_names_the_decision_and_its_numbers() -> None:

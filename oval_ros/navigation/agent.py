@@ -202,9 +202,7 @@ class OvalAgent:
         """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
         candidate that cannot be reached is marked tried; at one that fails verification the
         memory is also told "this entry is not a <goal>" (its goal evidence is discounted;
-        the object stays remembered for other goals). An inconclusive test (the entry was in
-        none of the views) leaves the memory alone and sets the entry aside for this goal
-        only: a later goal may see it from elsewhere."""
+        the object stays remembered for other goals)."""
         target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
         self._target = target
         self.phase = "going_to_candidate"
@@ -221,12 +219,8 @@ class OvalAgent:
         if check.passed:
             self._reason = EndReason.VERIFIED
             return True
-        self._failed_spots.append(candidate.xy)
-        if check.inconclusive:
-            self._unseen.add(candidate.id)
-            self._candidates_tried += 1
-            return False
         self.view.reject_entry(candidate.id, self._terms)
+        self._failed_spots.append(candidate.xy)
         self._mark_tried(candidate)
         return False
 
@@ -260,13 +254,11 @@ class OvalAgent:
 
     # --- choices --------------------------------------------------------------------------
     def _untried_candidates(self) -> list[Candidate]:
-        """Memory hits for the goal minus tried ids, entries set aside in this episode and
-        spots that failed verification."""
+        """Memory hits for the goal minus tried ids and spots that failed verification."""
         r2 = self.config.failed_spot_radius ** 2
         return [
             c for c in self.view.candidates(self._terms, self._preferences)
             if (c.id, self._terms[0]) not in self.lifelong.tried_candidates
-            and c.id not in self._unseen
             and all((c.xy[0] - f[0]) ** 2 + (c.xy[1] - f[1]) ** 2 > r2
                     for f in self._failed_spots)
         ]
@@ -352,8 +344,9 @@ class OvalAgent:
     def _verify(self, candidate: Candidate) -> Generator[Action, Percept, VerificationResult]:
         """Turn 360° collecting K views, then S = ω·φ + (1 − ω)·C_i with the entry's
         confidence as it stands after those views (they refresh the memory too). When the
-        entry gained no observation in them and the test failed, look again with the camera
-        tilted down (where enabled and the camera tilts) and judge all views together."""
+        test failed at an entry that gained no observation in them, look again with the
+        camera tilted down (where enabled and the camera tilts) and judge all views
+        together."""
         cfg = self.config.verification
         self.phase = "verifying"
         views: list[View] = []
@@ -363,7 +356,7 @@ class OvalAgent:
             yield from self._act(Action.TURN_LEFT)
             self._keep_view(views, images)
         result = self._judge(candidate, before, views, images)
-        if result.inconclusive and cfg.look_down:
+        if not (result.passed or result.seen) and cfg.look_down:
             tilt = self._now.tilt
             yield from self._act(Action.LOOK_DOWN)
             if self._now.tilt < tilt:  # a camera that cannot tilt leaves it where it was
@@ -433,7 +426,6 @@ class OvalAgent:
         self._target = None
         self._reason = EndReason.STEP_BUDGET
         self._failed_spots: list[tuple[float, float]] = []
-        self._unseen: set[int] = set()
         self._bumps: list[tuple[float, float]] = []
         self._plan_cache = None
         self._trajectory: list[tuple[float, float]] = []

@@ -25,11 +25,11 @@ and then) makes an entry with a high C_i that then passed with the goal nowhere 
 views. min_phi = 0 is the paper's rule.
 
 An entry that gained no observation during the views was in none of them (ours, not the
-paper's): the goal's absence from those views says nothing about it, so a failed test
-there is *inconclusive*, not a rejection. A low object under the camera's lower edge
-from the stand-off (a 0.46 m trash can seen from 0.7 m by a camera at 0.88 m) is the
-common case; the agent then looks again with the camera tilted down where the base can
-tilt (``look_down``), and leaves the entry's goal evidence as it was.
+paper's), so the goal's absence from them says little: a low object under the camera's
+lower edge from the stand-off (a 0.46 m trash can seen from 0.7 m by a camera at 0.88 m)
+is the common case. The agent then looks again with the camera tilted down where the
+base can tilt (``look_down``) and judges all views together; an entry still unseen is
+rejected as before (a phantom, or an object hidden from both looks).
 """
 
 from __future__ import annotations
@@ -50,8 +50,9 @@ from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointCo
 class VerificationConfig:
     """ω (paper: 0.5), the stop threshold on S, the sighting gate on φ, the evidence's
     reference box area as a fraction of the image, the number of views K (12 × 30° = 360°),
-    whether an inconclusive test looks again with the camera tilted down (LOOK_DOWN /
-    LOOK_UP: off for a base whose camera cannot tilt) and the optional endpoint."""
+    whether a failed test at an entry in none of the views looks again with the camera
+    tilted down (LOOK_DOWN / LOOK_UP: off for a base whose camera cannot tilt) and the
+    optional endpoint."""
 
     omega: float = 0.5
     threshold: float = 0.4
@@ -75,8 +76,8 @@ class View:
 @dataclass(frozen=True)
 class VerificationResult:
     """φ, its source ("detections" or "endpoint"), S, the decision, the C_i used, a note
-    on why the endpoint was not used when it was asked for, and whether a failed test is
-    inconclusive (the entry was in none of the views: no rejection)."""
+    on why the endpoint was not used when it was asked for, and whether the entry was
+    observed in any of the views."""
 
     phi: float
     source: str
@@ -84,7 +85,7 @@ class VerificationResult:
     passed: bool
     confidence: float = 0.0
     note: str = ""
-    inconclusive: bool = False
+    seen: bool = True
 
 
 def goal_terms(goal: str, synonyms: Sequence[str]) -> list[str]:
@@ -131,13 +132,12 @@ def passes(phi: float, score: float, config: VerificationConfig) -> bool:
 
 
 def describe(result: VerificationResult) -> str:
-    """One log line: the decision, φ and its source, C_i and S."""
-    verdict = ("passed" if result.passed
-               else "inconclusive (the entry was in none of the views)" if result.inconclusive
-               else "failed")
-    line = (f"verification {verdict}: phi {result.phi:.2f} "
+    """One log line: the decision, φ and its source, C_i and S (and an unseen entry)."""
+    line = (f"verification {'passed' if result.passed else 'failed'}: phi {result.phi:.2f} "
             f"({result.source}), C {result.confidence:.2f}, S {result.score:.2f}")
-    return f"{line}; {result.note}" if result.note else line
+    notes = [n for n in (result.note, "" if result.seen else "the entry was in none of the "
+                         "views") if n]
+    return "; ".join([line, *notes])
 
 
 def verify(
@@ -152,8 +152,7 @@ def verify(
 ) -> VerificationResult:
     """φ from the endpoint when configured and it answers, else from the detections; then
     S and the decision (:func:`passes`). ``images`` are the views' RGB frames (endpoint only);
-    ``seen``: whether the entry was observed in any of the views (a failure is inconclusive
-    when it was not)."""
+    ``seen``: whether the entry was observed in any of the views (kept in the result)."""
     terms = goal_terms(goal, synonyms)
     phi: float | None = None
     source, note = "detections", ""
@@ -168,6 +167,5 @@ def verify(
     if phi is None:
         phi = detection_evidence(views, terms, config.area_ref_fraction)
     score = verification_score(phi, confidence, config.omega)
-    passed = passes(phi, score, config)
-    return VerificationResult(phi, source, score, passed, confidence, note,
-                              inconclusive=not passed and not seen)
+    return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note,
+                              seen)
