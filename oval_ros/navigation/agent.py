@@ -101,7 +101,7 @@ class AgentConfig:
     random_walk_forward: int = 8
 
 
-# The tilted look of an inconclusive verification after the view facing the entry: a view
+# The tilted look at an entry the 12 views missed, after the view facing it: a view
 # 30° to each side, back to facing (6 steps with LOOK_DOWN and LOOK_UP).
 _TILTED_SWEEP: tuple[tuple[Action, bool], ...] = (
     (Action.TURN_LEFT, True), (Action.TURN_RIGHT, False), (Action.TURN_RIGHT, True),
