@@ -54,14 +54,18 @@ def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[],
     return predicate()
 
 
-# What run_node's GIL-free watchdog prints before it exits 1 (a teardown hung inside rmw).
-TEARDOWN_CUT = "Timeout (0:00:07)!"
+def teardown_cut() -> str:
+    """What run_node's GIL-free watchdog prints before it exits 1 (a teardown hung inside
+    rmw): faulthandler's header for its timeout (imported late: conftest needs no ROS)."""
+    from oval_ros.nodes.common import TEARDOWN_GRACE_S, TEARDOWN_LIMIT_S
+
+    return f"Timeout (0:00:{TEARDOWN_LIMIT_S + TEARDOWN_GRACE_S:02.0f})!"
 
 
 def clean_exit(code: int | None, log: str) -> bool:
     """A node's exit after Ctrl-C as run_node promises it: 0, or 1 where the watchdog cut a
     DDS teardown that hung inside rmw (README, "Ctrl-C always ends a node")."""
-    return code == 0 or (code == 1 and TEARDOWN_CUT in log)
+    return code == 0 or (code == 1 and teardown_cut() in log)
 
 
 class Probe:

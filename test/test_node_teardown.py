@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import TEARDOWN_CUT, wait_until
+from conftest import teardown_cut, wait_until
 
 # A node as the package's nodes run, whose destroy_node blocks like a DDS teardown hang:
 # HANG is time.sleep (the GIL stays free) or libc's sleep through ctypes.PyDLL, which holds
@@ -36,7 +36,7 @@ run_node(Stuck)
 
 @pytest.mark.parametrize(("hang", "code", "says"), [
     ("free", 0, "teardown still running"),  # the Python timer, after 5 s
-    ("gil", 1, TEARDOWN_CUT),  # faulthandler's traceback, after 7 s
+    ("gil", 1, teardown_cut()),  # faulthandler's traceback, after 7 s
 ])
 def test_a_hanging_teardown_does_not_keep_the_process(
     tmp_path: Path, hang: str, code: int, says: str
