@@ -106,6 +106,17 @@ def image_to_numpy(msg: Image, expected: tuple[str, ...] | None = None) -> NDArr
     )
 
 
+# Colour encodings a camera driver publishes that the nodes take (REP 118 names them; an
+# OAK-D publishes bgr8, most USB drivers rgb8).
+COLOR_ENCODINGS = ("rgb8", "bgr8")
+
+
+def color_to_rgb(msg: Image) -> NDArray[np.uint8]:
+    """A colour image (rgb8 or bgr8) -> HxWx3 uint8 RGB; other encodings are refused."""
+    image = image_to_numpy(msg, COLOR_ENCODINGS).astype(np.uint8, copy=False)
+    return np.ascontiguousarray(image[:, :, ::-1]) if msg.encoding == "bgr8" else image
+
+
 def numpy_to_image(image: NDArray[np.generic], encoding: str, header: Header) -> Image:
     """HxW or HxWxC array -> sensor_msgs/Image with a tight step."""
     dtype, channels = _ENCODINGS[encoding]

@@ -49,9 +49,9 @@ from oval_ros.ros_convert import (
     MAX_COORDINATE,
     ConversionError,
     camera_info_to_intrinsics,
+    color_to_rgb,
     depth_to_metres,
     entry_to_msg,
-    image_to_numpy,
     msg_to_detections,
     pose_to_matrix,
     stamp_to_ns,
@@ -247,7 +247,7 @@ class MemoryNode(Node):
 
     def _on_frame(self, frame: dict[str, Any]) -> None:
         try:
-            rgb = image_to_numpy(frame["rgb"], ("rgb8",)).astype(np.uint8, copy=False)
+            rgb = color_to_rgb(frame["rgb"])
             depth = depth_to_metres(frame["depth"])
             intrinsics = camera_info_to_intrinsics(frame["info"])
             t_map_optical = pose_to_matrix(frame["pose"].pose)

@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.action import FindObject
@@ -95,7 +94,7 @@ from oval_ros.nodes.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
-    image_to_numpy,
+    color_to_rgb,
     msg_to_detections,
     msg_to_frontiers,
     msg_to_occupancy,
@@ -433,7 +432,7 @@ class NavigationNode(Node):
 
     def _on_rgb(self, msg: Image) -> None:
         try:
-            rgb = image_to_numpy(msg, ("rgb8",)).astype(np.uint8)
+            rgb = color_to_rgb(msg)
         except ConversionError as err:
             self.drops.drop("bad_image", str(err))
             return
