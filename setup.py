@@ -14,6 +14,7 @@ EXECUTABLES = {
     "memory": "oval_ros.nodes.memory_node:main",
     "navigation": "oval_ros.nodes.navigation_node:main",
     "base_controller": "oval_ros.nodes.base_controller_node:main",
+    "detector": "oval_ros.nodes.detector_node:main",
     "oval_mission": "oval_ros.mission.cli:main",
     "oval_benchmark": "oval_ros.benchmark.cli:main",
     "oval_goal": "oval_ros.mission.goal_client:main",

@@ -8,7 +8,8 @@ from conftest import ROOT, Probe, Processes, executable
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.parameter import parameter_value_to_python
 
-NODES = ["sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller"]
+NODES = ["sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller",
+         "detector"]
 
 
 @pytest.mark.parametrize("name", NODES)
