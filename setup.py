@@ -7,18 +7,11 @@ from setuptools import find_packages, setup
 PACKAGE = "oval_ros"
 
 # One console script per executable; `ros2 run oval_ros <name>` finds <prefix>/lib/oval_ros/<name>.
-EXECUTABLES = {
-    "sim_bridge": "sim_bridge.node:main",
-    "auto_labeller": "sim_bridge.labeller_node:main",
-    "mapping": "oval_ros.nodes.mapping_node:main",
-    "memory": "oval_ros.nodes.memory_node:main",
-    "navigation": "oval_ros.nodes.navigation_node:main",
-    "base_controller": "oval_ros.nodes.base_controller_node:main",
-    "detector": "oval_ros.nodes.detector_node:main",
-    "oval_mission": "oval_ros.mission.cli:main",
-    "oval_benchmark": "oval_ros.benchmark.cli:main",
-    "oval_goal": "oval_ros.mission.goal_client:main",
-}
+# Each enters through oval_ros.entry, which takes Ctrl-C over before the heavy imports.
+EXECUTABLES = {name: f"oval_ros.entry:{name}" for name in (
+    "sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller",
+    "camera_pose", "detector", "sim_detection_server",
+    "oval_mission", "oval_benchmark", "oval_goal")}
 
 setup(
     name=PACKAGE,

@@ -32,11 +32,9 @@ runs them all, which keeps the shared state free of locks.
 from __future__ import annotations
 
 import math
-import signal
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
-from types import FrameType
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, Twist
@@ -45,7 +43,6 @@ from oval_interfaces.srv import SimStep
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.signals import uninstall_signal_handlers
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo, Image
 
@@ -443,21 +440,7 @@ class BaseControllerNode(Node):
         super().destroy_node()
 
 
-def _interrupt(signum: int, _frame: FrameType | None) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
-def _make_node() -> BaseControllerNode:
-    # rclpy's handlers shut the context down on SIGINT/SIGTERM before the node is
-    # destroyed, so the final zero Twist could not be published. Python's own handlers
-    # raise in the spinning thread instead and leave the context up until after
-    # destroy_node().
-    uninstall_signal_handlers()
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    return BaseControllerNode()
-
-
 def main(args: list[str] | None = None) -> None:
-    """Entry point of ``ros2 run oval_ros base_controller``."""
-    run_node(_make_node, args)
+    """Entry point of ``ros2 run oval_ros base_controller``. run_node keeps the context up
+    until after destroy_node(), so the final zero Twist goes out on every stop signal."""
+    run_node(BaseControllerNode, args)

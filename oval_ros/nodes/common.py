@@ -9,12 +9,14 @@ import gc
 import inspect
 import math
 import os
+import signal
 import sys
 import threading
 import time
 import traceback
 from collections import Counter
 from collections.abc import Callable
+from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
@@ -25,6 +27,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 # Seconds between two warnings of one drop reason; the environment variable
 # OVAL_DROP_LOG_PERIOD overrides it (0 logs every drop, each with its running count: what
@@ -168,26 +171,57 @@ def guard_service(drops: DropCounter, where: str,
     return guarded
 
 
+class StopRequest:
+    """SIGINT and SIGTERM as a request to stop, taken while the node is built, spins or is
+    torn down: the handler only records it. Raising from the handler instead
+    (KeyboardInterrupt) cuts whatever runs, rclpy's take_message too, where pybind11
+    reports it as ``RuntimeError: Unable to convert call argument '0'``; and
+    rclpy's own handler shuts the context down under a callback still publishing. Installing
+    it also undoes an inherited SIG_IGN."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._record)
+
+    def _record(self, signum: int, _frame: FrameType | None) -> None:
+        self.signum = signum
+
+    @property
+    def requested(self) -> bool:
+        """Whether a stop signal has arrived."""
+        return self.signum is not None
+
+
+# Longest wait of one spin_once (s): a stop signal's handler runs once rcl_wait returns,
+# so this bounds the time from Ctrl-C to the start of teardown. The executor's steady clock
+# times it, so a node on simulator time sees Ctrl-C once /clock has stopped, too.
+STOP_POLL_S = 0.1
+
+
 def run_node(
     factory: Callable[[], Node],
     args: list[str] | None = None,
     executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
 ) -> None:
-    """Init rclpy, spin the node until Ctrl-C or external shutdown, then clean up.
+    """Init rclpy, spin the node until SIGINT, SIGTERM or external shutdown, then clean up.
 
-    A Ctrl-C shuts the context down at once, so a node still being built or publishing
-    gets an RCLError ("context is invalid") instead of a KeyboardInterrupt: an error raised
-    once the context is down is that shutdown, not a failure.
+    A stop signal at any moment (see :class:`StopRequest`) lets the running callback or
+    the node's construction finish, then stops spinning; the node is destroyed while the
+    context is still up (the base controller's final zero Twist goes out), and only then is
+    the context shut down. So no callback ever meets a dead context and the process exits 0.
     """
-    rclpy.init(args=args)
+    stop = StopRequest()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
     executor: Executor | None = None
     try:
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.requested:
+            executor.spin_once(timeout_sec=STOP_POLL_S)
+    except ExternalShutdownException:
         pass
     except Exception:
         if rclpy.ok():
