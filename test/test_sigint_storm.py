@@ -70,8 +70,10 @@ def test_a_cli_interrupted_during_its_imports_exits_130_quietly(tmp_path: Path) 
     assert "Traceback" not in out.read_text()
 
 
-def test_the_entry_module_imports_nothing_heavy() -> None:
-    code = ("import sys, oval_ros.entry; "
+def test_every_console_script_enters_through_the_light_entry_module() -> None:
+    # Loading every entry point resolves each executable's function in oval_ros.entry.
+    code = ("import sys; from importlib.metadata import distribution as d; "
+            "[e.load() for e in d('oval_ros').entry_points if e.group == 'console_scripts']; "
             "print(sorted(m for m in ('rclpy', 'numpy', 'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
