@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, Quaternion
-from nav_msgs.msg import MapMetaData, OccupancyGrid
+from geometry_msgs.msg import Point, Pose, PoseWithCovarianceStamped, Quaternion, Transform
+from nav_msgs.msg import MapMetaData, OccupancyGrid, Odometry
 from numpy.typing import NDArray
 from oval_interfaces.msg import Detection as DetectionMsg
 from oval_interfaces.msg import Detections as DetectionsMsg
@@ -26,6 +26,7 @@ from std_msgs.msg import Header
 
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
+from oval_ros.localisation.pose_track import PoseSample
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.map_io import MapLimits
 from oval_ros.mapping.obstacle_map import OccupancyExport
@@ -262,6 +263,37 @@ def matrix_to_pose(t: FloatArray) -> Pose:
     pose.position = Point(x=float(t[0, 3]), y=float(t[1, 3]), z=float(t[2, 3]))
     pose.orientation = matrix_to_quaternion(t[:3, :3])
     return pose
+
+
+def pose_to_sample(pose: Pose, stamp: Time) -> PoseSample:
+    """geometry_msgs/Pose at a stamp -> PoseSample; refuses a non-finite position, a
+    non-finite or non-unit quaternion and a stamp before the epoch."""
+    p, q = pose.position, pose.orientation
+    try:
+        return PoseSample(stamp_to_ns(stamp), np.array([p.x, p.y, p.z], dtype=np.float64),
+                          np.array([q.w, q.x, q.y, q.z], dtype=np.float64))
+    except ValueError as err:
+        raise ConversionError(str(err)) from err
+
+
+def odometry_to_sample(msg: Odometry) -> PoseSample:
+    """nav_msgs/Odometry -> its pose (``child_frame_id`` in ``header.frame_id``) at its
+    stamp; the frames are the caller's to check."""
+    return pose_to_sample(msg.pose.pose, msg.header.stamp)
+
+
+def pose_with_covariance_to_sample(msg: PoseWithCovarianceStamped) -> PoseSample:
+    """geometry_msgs/PoseWithCovarianceStamped (a localiser's base pose) -> its pose at its
+    stamp; the covariance is not used."""
+    return pose_to_sample(msg.pose.pose, msg.header.stamp)
+
+
+def transform_to_matrix(transform: Transform) -> FloatArray:
+    """geometry_msgs/Transform (a TF lookup) -> 4x4; rejects non-finite translations and
+    non-unit rotations."""
+    v = transform.translation
+    return pose_to_matrix(Pose(position=Point(x=v.x, y=v.y, z=v.z),
+                               orientation=transform.rotation))
 
 
 def detections_to_msg(detections: list[Detection], header: Header) -> DetectionsMsg:
