@@ -19,6 +19,7 @@ NODES = {
     "memory": "memory",
     "navigation": "navigation",
     "base_controller": "base_controller",
+    "camera_pose": "camera_pose",
     "detector": "detector",
 }
 TOOLS = ["oval_mission", "oval_benchmark", "oval_goal"]
