@@ -15,7 +15,9 @@ the odom pose drifts from the map pose like a wheel-odometry estimate.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -214,3 +216,32 @@ class RateDivider:
         else:
             self._next += self.period_ns
         return True
+
+
+class DelayLine:
+    """Items released once a clock (integer ns) reaches their due time, in order: a camera
+    whose frames reach the computer some time after capture (a USB camera's transfer).
+    At most ``capacity`` wait; one more is refused with OverflowError."""
+
+    def __init__(self, delay_ns: int, capacity: int) -> None:
+        if delay_ns < 0 or capacity < 1:
+            raise ValueError("need delay_ns >= 0 and capacity >= 1")
+        self.delay_ns = delay_ns
+        self.capacity = capacity
+        self._waiting: deque[tuple[int, Any]] = deque()
+
+    def __len__(self) -> int:
+        return len(self._waiting)
+
+    def push(self, captured_ns: int, item: Any) -> None:
+        """Queue ``item``, captured at ``captured_ns``, for ``captured_ns + delay_ns``."""
+        if len(self._waiting) >= self.capacity:
+            raise OverflowError(f"{self.capacity} items already waiting")
+        self._waiting.append((captured_ns + self.delay_ns, item))
+
+    def due(self, now_ns: int) -> list[Any]:
+        """The items due at ``now_ns``, oldest first (removed from the line)."""
+        out = []
+        while self._waiting and self._waiting[0][0] <= now_ns:
+            out.append(self._waiting.popleft()[1])
+        return out

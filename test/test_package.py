@@ -15,6 +15,7 @@ from conftest import ROOT, Probe, Processes, clean_exit, executable
 NODES = {
     "sim_bridge": "sim_bridge",
     "auto_labeller": "auto_labeller",
+    "sim_detection_server": "sim_detection_server",
     "mapping": "mapping",
     "memory": "memory",
     "navigation": "navigation",
