@@ -31,12 +31,14 @@ from oval_ros.mapping.frontiers import extract_frontiers
 from oval_ros.mapping.obstacle_map import ObstacleMap
 from oval_ros.mapping.planner import plan_path
 from oval_ros.mapping.synthetic import Wall, box_room, render_depth
+from oval_ros.robot import DEFAULT_ROBOT
 
 
 class VlfmObstacleMap:
     """Baseline: VLFM's obstacle map as published (fixed grid, full-res points, fillPoly)."""
 
-    def __init__(self, size: int = 1000, px_per_m: float = 20.0, radius: float = 0.18):
+    def __init__(self, size: int = 1000, px_per_m: float = 20.0,
+                 radius: float = DEFAULT_ROBOT.radius):
         self.size, self.ppm = size, px_per_m
         self.obstacle = np.zeros((size, size), dtype=bool)
         self.explored = np.zeros((size, size), dtype=bool)
@@ -82,7 +84,8 @@ def frames(
     for idx in range(n):
         x = -8.0 + (idx // 12) % 5 * 4.0
         y = -8.0 + (idx // 60) % 5 * 4.0
-        t = camera_pose_matrix(x, y, 2.0 * math.pi * (idx % 12) / 12, 0.88, 0.0)
+        t = camera_pose_matrix(x, y, 2.0 * math.pi * (idx % 12) / 12,
+                               DEFAULT_ROBOT.camera.height, 0.0)
         out.append((render_depth(walls, k, t), t))
     return out
 
@@ -98,7 +101,7 @@ def median_ms(fn, items) -> float:  # type: ignore[no-untyped-def]
 
 def bench_resolution(w: int, h: int, walls: list[Wall]) -> None:
     """Print per-frame figures of both maps at one image size."""
-    k = CameraIntrinsics.from_hfov(w, h, math.radians(79.0))
+    k = CameraIntrinsics.from_hfov(w, h, DEFAULT_ROBOT.sensor.hfov)
     fr = frames(k, walls, 120)
     m = ObstacleMap()
     t_map = median_ms(lambda f: m.integrate(f[0], k, f[1]), fr)
@@ -130,7 +133,7 @@ def main() -> None:
     for w, h in ((320, 240), (640, 480)):
         bench_resolution(w, h, walls)
     world = box_room(-9.975, -9.975, 20.0, 1.0)
-    k = CameraIntrinsics.from_hfov(320, 240, math.radians(79.0))
+    k = CameraIntrinsics.from_hfov(320, 240, DEFAULT_ROBOT.sensor.hfov)
     m = ObstacleMap()
     for f in frames(k, world, 300):
         m.integrate(f[0], k, f[1])

@@ -29,8 +29,9 @@ from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, query
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import SynonymProvider
+from oval_ros.robot import DEFAULT_ROBOT
 
-K = CameraIntrinsics.from_hfov(640, 480, np.deg2rad(79.0))
+K = CameraIntrinsics.from_hfov(640, 480, DEFAULT_ROBOT.sensor.hfov)
 NOUNS = ["chair", "desk", "cup", "sofa", "tv", "lamp", "bed", "sink", "toilet", "book",
          "plant", "vase", "bench", "oven", "fridge", "mirror", "towel", "pillow", "cabinet",
          "table"]
@@ -83,7 +84,8 @@ def bench_insert(config: MemoryConfig, db: Path | None, frames: int, seed: int,
     for _ in range(frames):
         rgb = textured_frame(rng)
         pose = camera_pose_matrix(float(rng.uniform(0, 2)), float(rng.uniform(0, 2)),
-                                  float(rng.uniform(-np.pi, np.pi)), 0.88, 0.0)
+                                  float(rng.uniform(-np.pi, np.pi)),
+                                  DEFAULT_ROBOT.camera.height, 0.0)
         dets = detections(rng, 20)
         depth = (rng.uniform(1.0, 4.0, (480, 640)).astype(np.float32) if noise_depth
                  else object_depth(rng, dets))
@@ -159,7 +161,7 @@ def fill_distinct(store: MemoryStore, n: int, seed: int) -> None:
     depth = np.full((480, 640), 2.0, np.float32)
     for i in range(n // 10):
         rgb = textured_frame(rng)
-        pose = camera_pose_matrix(10.0 * i, 0.0, 0.0, 0.88, 0.0)
+        pose = camera_pose_matrix(10.0 * i, 0.0, 0.0, DEFAULT_ROBOT.camera.height, 0.0)
         dets = [Detection(NOUNS[j], 0.9, (60 * j, 100, 60 * j + 100, 200)) for j in range(10)]
         store.insert_detections(rgb, depth, K, pose, dets, float(i))
 

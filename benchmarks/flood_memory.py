@@ -41,6 +41,7 @@ from std_msgs.msg import Header
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.mission.graph import executable, ros_environment
+from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
@@ -87,13 +88,14 @@ class Camera:
     """Pre-built messages of one frame size; only stamps and the pose change per frame."""
 
     def __init__(self, width: int, height: int) -> None:
-        self.k = CameraIntrinsics.from_hfov(width, height, math.radians(79.0))
+        self.k = CameraIntrinsics.from_hfov(width, height, DEFAULT_ROBOT.sensor.hfov)
         header = Header(frame_id=CAMERA_FRAME)
         rng = np.random.default_rng(5)
         rgb = rng.integers(0, 255, (height, width, 3), dtype=np.uint8)
         v = np.arange(height, dtype=np.float64)[:, None]
         ray_down = (v - self.k.cy) / self.k.fy
-        floor = np.where(ray_down > 0, 0.88 / np.maximum(ray_down, 1e-9), np.inf)
+        floor = np.where(ray_down > 0,
+                         DEFAULT_ROBOT.camera.height / np.maximum(ray_down, 1e-9), np.inf)
         depth = np.broadcast_to(np.minimum(floor, 2.5), (height, width)).astype(np.float32)
         self.rgb = numpy_to_image(rgb, "rgb8", header)
         self.depth = numpy_to_image(depth, "32FC1", header)
@@ -111,7 +113,8 @@ class Camera:
             msg.header.stamp = stamp
         cam = Header(stamp=stamp, frame_id=CAMERA_FRAME)
         pose = PoseStamped(header=Header(stamp=stamp, frame_id=MAP_FRAME),
-                           pose=matrix_to_pose(camera_pose_matrix(0.0, 0.0, yaw, 0.88, 0.0)))
+                           pose=matrix_to_pose(camera_pose_matrix(
+                               0.0, 0.0, yaw, DEFAULT_ROBOT.camera.height, 0.0)))
         return {"camera/color/image_raw": self.rgb, "camera/depth/image_raw": self.depth,
                 "camera/camera_info": self.info, "camera/pose": pose,
                 "detections": Detections(header=cam, detections=self.detections)}

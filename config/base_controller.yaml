@@ -1,12 +1,9 @@
 # Parameters of the base_controller node (discrete actions on a cmd_vel / odom base).
-# Defaults fit the simulator's robot (sim_bridge in cmd_vel mode); set the geometry of a
-# real base here (a TurtleBot 4: robot_radius 0.17, camera_height ~0.25, robot_height 0.35).
+# The robot's geometry, camera and motion limits are robot.* (oval_ros/robot.py; defaults:
+# the simulator's robot, sim_bridge in cmd_vel mode); a real base sets them for every node
+# in a /**: section (config/real_robot.yaml). near_range defaults to robot.sensor.depth_min.
 /**:
   ros__parameters:
-    max_linear_speed: 0.3        # forward speed limit (m/s)
-    max_angular_speed: 1.0       # yaw-rate limit (rad/s)
-    linear_accel: 0.5            # forward acceleration limit (m/s^2)
-    angular_accel: 2.0           # yaw acceleration limit (rad/s^2)
     position_tolerance: 0.02     # forward step done this close (m)
     yaw_tolerance: 0.035         # turn done this close (rad, 2 deg)
     control_rate: 20.0           # cmd_vel rate while an action runs (Hz)
@@ -22,14 +19,8 @@
     rest_linear_speed: 0.01      # at rest below this measured speed (m/s)
     rest_angular_speed: 0.03     # at rest below this measured yaw rate (rad/s)
     stall_time: 2.0              # no progress this long while driving = blocked (s)
-    robot_radius: 0.18           # base footprint radius (m)
-    robot_height: 1.2            # highest point of the robot (m)
-    camera_height: 0.88          # depth camera optical centre above the floor (m)
-    camera_tilt_deg: 0.0         # depth camera pitch, positive up (deg)
-    camera_x: 0.0                # depth camera ahead of the base centre (m)
     lateral_margin: 0.05         # corridor half-width beyond the radius (m)
     floor_margin: 0.05           # lower points are floor (m)
-    near_range: 0.5              # sensor minimum range for -inf pixels; 0 ignores them (m)
     depth_stride: 4              # use every n-th depth row and column
     depth_timeout: 0.5           # older depth leaves the clearance unknown: no forward (s)
     settle_timeout: 2.0          # the base must be at rest this long after stopping (s)

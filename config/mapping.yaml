@@ -1,19 +1,19 @@
 # Parameters of the mapping node (obstacle grid, explored area, frontiers).
+# The robot (radius, camera height, sensor range) is robot.* (oval_ros/robot.py, set for
+# every node in a /**: section, as config/real_robot.yaml does); min_depth / max_depth
+# (depth used for mapping) default to robot.sensor.depth_min / depth_max.
 /**:
   ros__parameters:
     resolution: 0.05                  # cell size (m)
-    min_depth: 0.5                    # nearest depth used (m)
-    max_depth: 5.0                    # farthest depth used; no return = free up to here (m)
     obstacle_min_height: 0.10         # obstacle height band above the floor (m)
     obstacle_max_height: 1.5
     pixel_stride: 2                   # use every n-th pixel row and column
-    robot_radius: 0.18                # inflation radius (m)
+    inflation_margin: 0.0             # obstacles inflated by robot.radius + this (m)
     max_map_extent: 250.0             # largest map side; frames growing it further refused (m)
     speck_max_area: 0.1               # enclosed unexplored blobs absorbed (m^2)
     frontier_dbscan_eps: 0.15         # DBSCAN eps (m)
     frontier_dbscan_min_samples: 3  # DBSCAN min_samples
     frontier_min_cluster_cells: 8     # smaller frontier clusters are dropped
-    camera_height: 0.88               # floor_z = camera z - camera_height (m)
     max_speed: 2.0                    # faster implied motion = pose jump, dropped (m/s)
     jump_slack: 0.3                   # always-accepted motion between frames (m)
     map_frame: map                # frame of the published map

@@ -1,4 +1,7 @@
 # Parameters of the memory node (open-semantic object memory, paper Sec. III-C).
+# The robot's camera height (floor_z = camera z - robot.camera.height) is robot.*; min_share,
+# share_step and rejection_factor are shared with navigation (oval_ros/memory/shared_rule.py):
+# set them for both in a /**: section.
 /**:
   ros__parameters:
     histogram_bins: [8, 8, 4]     # HSV bins of the scene descriptor H
@@ -18,10 +21,6 @@
     band_factor: 2.0              # feature matching within this many gates
     occlusion_margin: 0.1         # surface in front of X by this + extent/2: another object (m)
     evidence_min_weight: 0.05     # label evidence per view = score * max(C, this)
-    rejection_factor: 0.0         # failed verification multiplies the goal's evidence by this
-    min_share: 0.3                # candidate when this share of the evidence names the goal
-    share_step: 0.2               # candidates rank by share in these steps, then C
-    camera_height: 0.88           # floor_z = camera z - this (0 = floor unknown)
     buffer_size: 5                # image crops per entry (N)
     crop_max_side: 128            # crop size (px)
     feature_method: sift          # sift or orb

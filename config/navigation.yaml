@@ -1,4 +1,6 @@
 # Parameters of the navigation node (goal service and action, Algorithm 1, verification).
+# The robot is robot.* (oval_ros/robot.py); min_share, share_step and rejection_factor are
+# shared with memory (oval_ros/memory/shared_rule.py): set them for both in a /**: section.
 /**:
   ros__parameters:
     # --- read-only (fixed at start) ---
@@ -10,10 +12,7 @@
     max_future_stamp: 2.0         # inputs further ahead of the node clock are refused (s)
     map_frame: map                # frame of map and poses
     map_resolution: 0.05          # the mapping node's cell size (m)
-    robot_radius: 0.18            # inflation radius for planning (m)
-    min_share: 0.3                # candidate when this share of the evidence names the goal (= memory)
-    share_step: 0.2               # candidates rank by share in these steps, then C (= memory)
-    rejection_factor: 0.0         # failed verification multiplies the goal evidence (= memory)
+    inflation_margin: 0.0         # the planner keeps robot.radius + this from obstacles (m)
     vlm_base_url: ""              # OpenAI-compatible vision endpoint for phi ("" = env)
     vlm_model: ""                 # vision model ("" = env OVAL_VLM_MODEL); key only from env OVAL_VLM_API_KEY
     vlm_timeout: 30.0             # endpoint timeout (s); on failure phi comes from detections

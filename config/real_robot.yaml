@@ -1,23 +1,37 @@
 # Parameters for a TurtleBot-class base (TurtleBot 4 / iRobot Create 3 with an OAK-D Pro):
 # a driver that takes cmd_vel and publishes odom, an RGB-D camera, a localiser (map frame).
 # Pass this file to every node: `--ros-args --params-file config/real_robot.yaml` (each node
-# reads its own section); anything not set here keeps the node's default (config/<node>.yaml).
+# reads /**: and its own section); anything not set here keeps the node's default
+# (config/<node>.yaml).
 # Geometry is from turtlebot4_description (standard model); check yours with
 # `ros2 run tf2_ros tf2_echo base_link oakd_rgb_camera_optical_frame`.
 # test/test_real_base.py checks that every key here is a parameter its node declares.
+# The robot itself, once for every node (oval_ros/robot.py: RobotDescription):
+/**:
+  ros__parameters:
+    robot:
+      radius: 0.18               # m; Create 3 is 342 mm across (0.171 m) plus 1 cm
+      height: 0.36               # m; TurtleBot 4 standard is 341.5 mm tall
+      camera:
+        height: 0.244            # m; OAK-D Pro optical centre above the floor (base_link)
+        x: -0.06                 # m; the OAK-D sits ~6 cm behind the base centre (bracket
+                                 # -0.118 + camera 0.058 on shell_link); smaller = safer
+        tilt_deg: 0.0            # deg; the OAK-D Pro looks straight ahead
+      limits:
+        max_linear_speed: 0.25   # m/s; Create 3 drives up to 0.306 m/s, keep a margin
+        max_angular_speed: 1.0   # rad/s; Create 3 turns up to ~1.9 rad/s
+        linear_accel: 0.5        # m/s^2; gentle, so the camera does not shake
+        angular_accel: 2.0       # rad/s^2
+
 /**/base_controller:
   ros__parameters:
-    max_linear_speed: 0.25       # m/s; Create 3 drives up to 0.306 m/s, keep a margin
-    max_angular_speed: 1.0       # rad/s; Create 3 turns up to ~1.9 rad/s
-    linear_accel: 0.5            # m/s^2; gentle, so the camera does not shake
-    angular_accel: 2.0           # rad/s^2
     position_tolerance: 0.02     # m; a forward step ends within 2 cm of 0.25 m
     yaw_tolerance: 0.035         # rad (2 deg); a turn ends within 2 deg of 30 deg
     control_rate: 20.0           # Hz; about the Create 3 odom rate (check ros2 topic hz /odom)
     action_timeout: 10.0         # s; one 0.25 m step or 30 deg turn takes ~1-2 s at these limits
     odom_timeout: 0.5            # s; odometry older than this stops the action (10 periods)
     safety_distance: 0.05        # m; forward stops this short of an obstacle. At most
-                                 # 0.25 - robot_radius: the agent marks an obstacle
+                                 # 0.25 - robot.radius: the agent marks an obstacle
                                  # 0.25 m ahead of the centre after a blocked move, and
                                  # a base stopping further short marks free space
     forward_step: 0.25           # m; the method's MOVE_FORWARD (the planner assumes it)
@@ -29,15 +43,9 @@
     rest_linear_speed: 0.01      # m/s; "at rest" below this odometry speed
     rest_angular_speed: 0.03     # rad/s
     stall_time: 2.0              # s; no progress this long (bumper, doorstep) = blocked
-    robot_radius: 0.18           # m; Create 3 is 342 mm across (0.171 m) plus 1 cm
-    robot_height: 0.36           # m; TurtleBot 4 standard is 341.5 mm tall
-    camera_height: 0.244         # m; OAK-D Pro optical centre above the floor (base_link)
-    camera_tilt_deg: 0.0         # deg; the OAK-D Pro looks straight ahead
-    camera_x: -0.06              # m; the OAK-D sits ~6 cm behind the base centre (bracket
-                                 # -0.118 + camera 0.058 on shell_link); smaller = safer
     lateral_margin: 0.0          # m; corridor = the robot's width: the planner keeps
-                                 # 0.22 m (navigation robot_radius) from obstacles, a
-                                 # wider corridor would refuse the paths it plans
+                                 # robot.radius + its inflation_margin (0.22 m) from
+                                 # obstacles, a wider corridor would refuse its paths
     floor_margin: 0.05           # m; stereo floor returns within 5 cm are not obstacles
     near_range: 0.0              # m; the OAK-D publishes 16UC1 with 0 = no return, never
                                  # -inf; nearer than ~0.35 m it sees nothing (the bumper
@@ -54,15 +62,14 @@
     sync_timeout: 10.0           # s; a labeller on a GPU box over Wi-Fi may need seconds
     reliable_sensors: false      # REP 2003: sensor streams best effort on a robot
     map_frame: map               # the localiser's fixed frame (REP 105)
-    robot_radius: 0.22           # m; planning inflation: the base's 0.18 plus 4 cm for
-                                 # localisation error (> base_controller's radius)
+    inflation_margin: 0.04       # m; planning inflation: robot.radius (0.18) plus 4 cm
+                                 # for localisation error (> the corridor's radius)
     max_steps: 500               # the paper's step budget per goal
     verify_look_down: false      # the OAK-D cannot tilt: base_controller refuses LOOK_DOWN
 
 /**/mapping:
   ros__parameters:
-    camera_height: 0.244         # m; floor = camera z - camera_height (as base_controller)
-    robot_radius: 0.22           # m; inflation of frontier reachability (as navigation)
+    inflation_margin: 0.04       # m; inflation of frontier reachability (as navigation)
     min_depth: 0.35              # m; the OAK-D Pro's stereo minimum at 640x400
     max_depth: 4.0               # m; stereo depth error grows with distance squared
     obstacle_min_height: 0.10    # m; lower returns (stereo floor noise, cables) are floor
@@ -73,7 +80,6 @@
 
 /**/memory:
   ros__parameters:
-    camera_height: 0.244         # m; floor = camera z - camera_height (as mapping)
     reliable_sensors: false      # REP 2003: best effort
     map_frame: map               # frame of entry positions
     scene_key: home              # the memory group loaded at start-up (one per floor)

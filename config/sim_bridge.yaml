@@ -1,12 +1,9 @@
 # Parameters of the sim_bridge node (pybullet world as a robot's sensors).
+# The simulated robot is robot.* (oval_ros/robot.py's defaults): its body, camera height,
+# field of view and depth range (nearer returns -inf, farther +inf, REP 118). The rendered
+# image size width / height defaults to robot.sensor.width / height.
 /**:
   ros__parameters:
-    width: 320                # image width (px)
-    height: 240               # image height (px)
-    hfov_deg: 79.0            # horizontal field of view (deg)
-    camera_height: 0.88       # camera above the floor (m)
-    depth_min: 0.5            # nearer returns are -inf (REP 118)
-    depth_max: 5.0            # farther returns are +inf (REP 118)
     step_duration: 0.25       # stepped mode: sim time per action (s), published on /clock
     world_seed: 0             # world generated at start-up
     floor: 0                  # floor the robot starts on

@@ -36,6 +36,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from oval_ros.robot import DEFAULT_ROBOT
+
 NAN, INF = math.nan, math.inf
 
 # Integer wire types: (min, max).
@@ -263,11 +265,12 @@ def _quaternions(rng: random.Random) -> tuple[tuple[float, float, float, float],
 
 def _positions(rng: random.Random) -> tuple[tuple[float, float, float], str]:
     v = rng.choice((1e5, -1e5, 1e4, 1e3, 1e300, -1e300, 1e9))
+    z = DEFAULT_ROBOT.camera.height  # a camera's height for the cases that corrupt x or y
     cases = (
-        ((v, 0.0, 0.88), f"x = {v:g} m"), ((0.0, v, 0.88), f"y = {v:g} m"),
+        ((v, 0.0, z), f"x = {v:g} m"), ((0.0, v, z), f"y = {v:g} m"),
         ((0.0, 0.0, v), f"z = {v:g} m"), ((v, v, v), f"all {v:g} m"),
-        ((NAN, 0.0, 0.88), "x NaN"), ((0.0, INF, 0.88), "y inf"),
-        ((0.0, 0.0, -INF), "z -inf"), ((5e-324, -0.0, 0.88), "subnormal"),
+        ((NAN, 0.0, z), "x NaN"), ((0.0, INF, z), "y inf"),
+        ((0.0, 0.0, -INF), "z -inf"), ((5e-324, -0.0, z), "subnormal"),
     )
     return rng.choice(cases)
 

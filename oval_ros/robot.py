@@ -146,6 +146,20 @@ class RobotDescription:
                                t_map_base[:3, 3].copy())
         return level
 
+    def base_on_floor(self, x: float, y: float, heading: float) -> tuple[float, float, float]:
+        """The base's ``(x, y, yaw)`` when the camera's optical centre is at ``(x, y)`` and
+        its optical axis heads ``heading`` (map frame, rad): :meth:`base_from_camera` in the
+        plane, for any tilt (the head pitches about the optical centre, which moves neither).
+        Nothing is added for a camera on the base's axis looking ahead (bit-exact)."""
+        yaw = heading - self.camera.yaw
+        if yaw > math.pi:  # back into [-pi, pi], where atan2 puts headings
+            yaw -= 2.0 * math.pi
+        elif yaw < -math.pi:
+            yaw += 2.0 * math.pi
+        c, s = math.cos(yaw), math.sin(yaw)
+        cam = self.camera
+        return (x - (c * cam.x - s * cam.y), y - (s * cam.x + c * cam.y), yaw)
+
     def camera_from_base(self, t_map_base: FloatArray, tilt: float | None = None
                          ) -> FloatArray:
         """``T_map_optical`` of the camera on a base at ``t_map_base``."""

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from oval_ros.robot import DEFAULT_ROBOT
 from sim_bridge.world import ObjectInstance, Part, World
 
 FloatArray = NDArray[np.float64]
@@ -134,7 +135,7 @@ def free_space_grid(
     world: World,
     floor: int,
     resolution: float = 0.05,
-    robot_radius: float = 0.18,
+    robot_radius: float = DEFAULT_ROBOT.radius,
     height_band: tuple[float, float] = (0.02, 1.5),
 ) -> GroundTruthGrid:
     """Free cells for the robot centre on ``floor``; ``height_band`` is above the floor."""
@@ -272,7 +273,7 @@ def floor_ground_truth(
     world: World,
     floor: int,
     resolution: float = 0.05,
-    robot_radius: float = 0.18,
+    robot_radius: float = DEFAULT_ROBOT.radius,
     height_band: tuple[float, float] = (0.02, 1.5),
     success_distance: float = SUCCESS_DISTANCE,
 ) -> FloorGroundTruth:

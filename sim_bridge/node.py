@@ -48,6 +48,7 @@ from oval_ros.nodes.common import (
     guard_service,
     run_node,
 )
+from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
@@ -70,19 +71,15 @@ class SimBridge(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_bridge")
-        width = declare(self, "width", 320, "image width in pixels", 32, 1920, read_only=True)
-        height = declare(self, "height", 240, "image height in pixels", 24, 1080, read_only=True)
-        cfg = SimConfig(
-            width=width,
-            height=height,
-            hfov_deg=declare(self, "hfov_deg", 79.0, "horizontal field of view (deg)", 1.0,
-                             170.0, read_only=True),
-            camera_height=declare(self, "camera_height", 0.88, "camera height above the floor"
-                                  " (m)", 0.1, 1.19, read_only=True),
-            depth_min=declare(self, "depth_min", 0.5, "nearest valid depth (m)", 0.0, 10.0,
-                              read_only=True),
-            depth_max=declare(self, "depth_max", 5.0, "farthest valid depth (m)", 0.1, 20.0,
-                              read_only=True),
+        robot = declare_robot(self)
+        # The rendered image size is the simulator's own (benchmarks render small images);
+        # field of view, camera height, depth range and the robot's body are robot.*.
+        cfg = SimConfig.for_robot(
+            robot,
+            width=declare(self, "width", robot.sensor.width, "rendered image width (px; "
+                          "default robot.sensor.width)", 32, 1920, read_only=True),
+            height=declare(self, "height", robot.sensor.height, "rendered image height (px; "
+                           "default robot.sensor.height)", 24, 1080, read_only=True),
         )
         step_duration = declare(self, "step_duration", 0.25, "stepped mode: sim time per "
                                 "action (s)", 0.001, 10.0, read_only=True)
@@ -160,7 +157,7 @@ class SimBridge(Node):
             self._publish_classes()
             self._publish_frame(self.session.observe())
         self.get_logger().info(
-            f"sim_bridge ready ({width}x{height}, {mode} mode); "
+            f"sim_bridge ready ({cfg.width}x{cfg.height}, {mode} mode); "
             f"tf {'on' if self._pub_tf else 'off'}")
 
     def _setup_cmd_vel(self, drive: DriveConfig, odom_rate: float, camera_rate: float) -> None:

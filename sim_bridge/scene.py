@@ -14,6 +14,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
+from oval_ros.robot import DEFAULT_ROBOT
 from sim_bridge.world import SEG_FLOOR, SEG_NONE, SEG_WALL, Part, World
 
 
@@ -23,8 +24,8 @@ class SceneConfig:
 
     slab_thickness: float = 0.1
     ceiling_rgb: tuple[float, float, float] = (0.96, 0.96, 0.95)
-    robot_radius: float = 0.18
-    robot_height: float = 1.2
+    robot_radius: float = DEFAULT_ROBOT.radius
+    robot_height: float = DEFAULT_ROBOT.height
     ground_clearance: float = 0.02
 
 

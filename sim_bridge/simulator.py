@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from oval_ros.actions import FORWARD_STEP_M, TILT_ANGLE_RAD, TURN_ANGLE_RAD, Action
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix, wrap_angle
+from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
 from sim_bridge.scene import Scene, SceneConfig, build_scene
 from sim_bridge.world import World
 
@@ -30,16 +31,18 @@ _RENDER_OFFSET = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0],
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Camera and robot parameters (metres, degrees)."""
+    """Camera and robot parameters (metres, degrees); the defaults are the simulated robot's
+    (:data:`oval_ros.robot.DEFAULT_ROBOT`), :meth:`for_robot` takes another description.
+    The simulated camera sits on the base's vertical axis looking ahead."""
 
-    width: int = 320
-    height: int = 240
-    hfov_deg: float = 79.0
-    camera_height: float = 0.88
-    depth_min: float = 0.5
-    depth_max: float = 5.0
-    robot_radius: float = 0.18
-    robot_height: float = 1.2
+    width: int = DEFAULT_ROBOT.sensor.width
+    height: int = DEFAULT_ROBOT.sensor.height
+    hfov_deg: float = math.degrees(DEFAULT_ROBOT.sensor.hfov)
+    camera_height: float = DEFAULT_ROBOT.camera.height
+    depth_min: float = DEFAULT_ROBOT.sensor.depth_min
+    depth_max: float = DEFAULT_ROBOT.sensor.depth_max
+    robot_radius: float = DEFAULT_ROBOT.radius
+    robot_height: float = DEFAULT_ROBOT.height
     ground_clearance: float = 0.02
     tilt_min_deg: float = -60.0
     tilt_max_deg: float = 30.0
@@ -67,6 +70,19 @@ class SimConfig:
             raise ValueError("the camera must sit inside the robot (0 < height < robot)")
         if self.robot_radius <= 0.0 or self.collision_substeps < 1:
             raise ValueError("robot_radius must be > 0 and collision_substeps >= 1")
+
+    @classmethod
+    def for_robot(cls, robot: RobotDescription, width: int, height: int) -> SimConfig:
+        """The simulator of ``robot``, rendering ``width`` x ``height`` images. Refused for a
+        camera the simulator cannot place: off the base's axis, turned or pitched at rest."""
+        cam = robot.camera
+        if cam.x != 0.0 or cam.y != 0.0 or cam.yaw != 0.0 or cam.tilt != 0.0:
+            raise ValueError("the simulator models a level camera on the base's vertical "
+                             f"axis looking ahead, not {cam}")
+        return cls(width=width, height=height, hfov_deg=math.degrees(robot.sensor.hfov),
+                   camera_height=cam.height, depth_min=robot.sensor.depth_min,
+                   depth_max=robot.sensor.depth_max, robot_radius=robot.radius,
+                   robot_height=robot.height)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from oval_ros.robot import DEFAULT_ROBOT
 from sim_bridge import catalog
 from sim_bridge.world import (
     Floor,
@@ -40,8 +41,9 @@ class GeneratorConfig:
     level_height: float = 4.0
     corridor_width: float = 2.0
     two_floor_probability: float = 0.3
-    robot_radius: float = 0.18
-    robot_height: float = 1.2
+    # The simulated robot: every placed object must stay reachable for it.
+    robot_radius: float = DEFAULT_ROBOT.radius
+    robot_height: float = DEFAULT_ROBOT.height
     object_gap: float = 0.05
     free_margin: float = 0.8
     reach_distance: float = 0.8

@@ -45,7 +45,8 @@ def test_read_only_and_invalid_values_are_refused_valid_ones_applied(
     setter = node.create_client(SetParameters, "/navigation/set_parameters")
     getter = node.create_client(GetParameters, "/navigation/get_parameters")
     for name, value in (("seed", 7), ("action_service", "base_controller/execute"),
-                        ("robot_radius", 0.3), ("use_vision_endpoint", True)):
+                        ("robot.radius", 0.3), ("inflation_margin", 0.1),
+                        ("min_share", 0.5), ("use_vision_endpoint", True)):
         result = set_params(probe, setter, **{name: value})[0]
         assert not result.successful and "read-only" in result.reason, (name, result.reason)
     bad = set_params(probe, setter, frontier_choice="bogus")[0]

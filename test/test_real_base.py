@@ -48,24 +48,25 @@ CAMERA_RATE = 5.0  # Hz: every frame goes through labeller, mapping and memory
 # 0.25 m step, camera period included, on this machine); the driver's limits sit above the
 # controller's. Gains stay moderate: with approach_gain 10 at 50 Hz, one action of a
 # whole-graph run on a loaded machine (load average 12) ran past action_timeout.
-SPEED = ["max_linear_speed:=0.8", "max_angular_speed:=3.0", "linear_accel:=4.0",
-         "angular_accel:=15.0", "approach_gain:=5.0", "control_rate:=25.0"]
+SPEED = ["robot.limits.max_linear_speed:=0.8", "robot.limits.max_angular_speed:=3.0",
+         "robot.limits.linear_accel:=4.0", "robot.limits.angular_accel:=15.0",
+         "approach_gain:=5.0", "control_rate:=25.0"]
 # The safety corridor made to fit the agent (measured with the shipped values: 15 of 42
 # forward moves refused, "obstacle 0.00 m ahead"; the cup missed in 3 of 6 runs, 271 steps
 # when found late; with these: 1 of 48 refused, cup 68 and sofa 66 steps):
 # - a blocked forward move makes the agent mark an obstacle 0.25 m ahead of the robot
 #   centre, so a base stopping further than 0.25 - radius = 0.07 m short marks free space
 #   and walls its own way in: safety_distance 0.05;
-# - the planner keeps the centre robot_radius (0.18) from obstacles, so a corridor wider
+# - the planner keeps the centre robot.radius (0.18) from obstacles, so a corridor wider
 #   than the robot refuses the paths it plans: lateral_margin 0;
-# - nearer than depth_min the camera reports -inf, which the corridor counts as an
+# - nearer than robot.sensor.depth_min the camera reports -inf, which the corridor counts as an
 #   obstacle at the nearest corridor point of the ray up to near_range: with the
 #   simulator's 0.5 m that is "gap 0" beside any wall; a 0.1 m minimum range, like an
 #   RGB-D camera's, leaves real gaps.
 SAFETY = ["safety_distance:=0.05", "lateral_margin:=0.0", "near_range:=0.1"]
 BASE = [*SPEED, *SAFETY]
 DRIVER = ["mode:=cmd_vel", f"camera_rate:={CAMERA_RATE}", "max_linear:=1.0",
-          "max_angular:=3.5", "depth_min:=0.1"]
+          "max_angular:=3.5", "robot.sensor.depth_min:=0.1"]
 GROUP = f"world{WORLD_SEED}-floor0"
 GOAL_TIMEOUT = 600.0  # s: a bound on a hang; max_steps bounds the goal
 REST_SPEED = 1e-6  # m/s, rad/s: odometry's twist at rest (the driver reports it exactly)
@@ -270,19 +271,21 @@ def test_real_robot_config_sets_only_declared_parameters(
     processes: Processes, probe: Probe, tmp_path: Path
 ) -> None:
     """config/real_robot.yaml: each node's section holds parameters that node declares, and
-    the node takes their values (a misspelt key would be ignored silently)."""
+    the node takes their values (a misspelt key would be ignored silently); the ``/**:``
+    section (the robot) holds parameters every one of them declares."""
     config = ROOT / "config" / "real_robot.yaml"
     sections = yaml.safe_load(config.read_text())
-    assert sorted(sections) == [f"/**/{n}" for n in
-                                ("base_controller", "mapping", "memory", "navigation")]
-    for key in sections:
-        name = key.removeprefix("/**/")
+    nodes = ("base_controller", "mapping", "memory", "navigation")
+    assert sorted(sections) == ["/**", *(f"/**/{n}" for n in nodes)]
+    common = flatten(sections.pop("/**")["ros__parameters"])
+    assert common and all(k.startswith("robot.") for k in common), sorted(common)
+    for name in nodes:
         extra = ["-p", f"db_path:={tmp_path / 'memory.sqlite'}"] if name == "memory" else []
         processes.start([executable(name), "--ros-args", "--params-file", str(config),
                          *extra], name)
     for key, section in sections.items():
         name = key.removeprefix("/**/")
-        shipped = section["ros__parameters"]
+        shipped = {**common, **flatten(section["ros__parameters"])}
         lister = probe.node.create_client(ListParameters, f"/{name}/list_parameters")
         declared = set(probe.call(lister, ListParameters.Request(), 90.0).result.names)
         assert set(shipped) <= declared, (name, set(shipped) - declared)
@@ -291,6 +294,17 @@ def test_real_robot_config_sets_only_declared_parameters(
         for param, value in zip(shipped, values, strict=True):
             assert parameter_value_to_python(value) == pytest.approx(shipped[param]), (
                 name, param)
+
+
+def flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested YAML keys as ROS names them (``robot: {radius: ..}`` -> ``robot.radius``)."""
+    flat: dict[str, Any] = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
 
 
 @pytest.mark.skipif(not os.environ.get("OVAL_SLOW_TESTS"), reason="two goals on the cmd_vel "

@@ -13,8 +13,8 @@ Depth follows REP 118: 32FC1 metres of planar depth; NaN, +inf and 0 are "no ret
 range) is set, such a pixel counts as an obstacle somewhere on its ray before that range,
 at the nearest corridor point of that ray segment (conservative).
 
-What the camera cannot see does not count: with a level camera at 0.88 m and a 63 deg
-vertical field of view, a low obstacle closer than ~1.4 m is below the image. Pitch the
+What the camera cannot see does not count: with the simulated robot's level camera (0.88 m
+up, 63 deg vertical field of view), a low obstacle closer than ~1.4 m is below the image. Pitch the
 camera down (``camera_tilt`` < 0) to see near the bumper.
 """
 
@@ -29,13 +29,15 @@ from numpy.typing import NDArray
 
 from oval_ros.base.controller import Pose2D
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
+from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
 
 FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class CorridorConfig:
-    """Robot and camera geometry (metres, radians; tilt positive looking up).
+    """Robot and camera geometry (metres, radians; tilt positive looking up); the defaults
+    are the simulated robot's (:meth:`from_robot` takes them from a description).
 
     Args:
         robot_radius: radius of the base footprint (m).
@@ -49,11 +51,11 @@ class CorridorConfig:
         stride: use every ``stride``-th pixel row and column.
     """
 
-    robot_radius: float = 0.18
-    robot_height: float = 1.2
-    camera_height: float = 0.88
-    camera_tilt: float = 0.0
-    camera_x: float = 0.0
+    robot_radius: float = DEFAULT_ROBOT.radius
+    robot_height: float = DEFAULT_ROBOT.height
+    camera_height: float = DEFAULT_ROBOT.camera.height
+    camera_tilt: float = DEFAULT_ROBOT.camera.tilt
+    camera_x: float = DEFAULT_ROBOT.camera.x
     lateral_margin: float = 0.05
     floor_margin: float = 0.05
     near_range: float = 0.0
@@ -73,12 +75,26 @@ class CorridorConfig:
         if abs(self.camera_tilt) >= math.pi / 2.0:
             raise ValueError("camera_tilt must be within (-pi/2, pi/2)")
 
+    @classmethod
+    def from_robot(cls, robot: RobotDescription, lateral_margin: float, floor_margin: float,
+                   near_range: float, stride: int) -> CorridorConfig:
+        """The corridor of ``robot``; its camera must sit on the base's x axis looking ahead
+        (the rays are cast from ``camera_x`` only)."""
+        if robot.camera.y != 0.0 or robot.camera.yaw != 0.0:
+            raise ValueError("the safety corridor needs the camera on the base's x axis "
+                             f"looking forward (camera y {robot.camera.y} m, yaw "
+                             f"{robot.camera.yaw} rad)")
+        return cls(robot_radius=robot.radius, robot_height=robot.height,
+                   camera_height=robot.camera.height, camera_tilt=robot.camera.tilt,
+                   camera_x=robot.camera.x, lateral_margin=lateral_margin,
+                   floor_margin=floor_margin, near_range=near_range, stride=stride)
+
 
 def camera_rays(
     intrinsics: CameraIntrinsics,
     camera_height: float,
     camera_tilt: float,
-    camera_x: float = 0.0,
+    camera_x: float = DEFAULT_ROBOT.camera.x,
     stride: int = 1,
 ) -> tuple[FloatArray, FloatArray]:
     """Camera origin (3,) and per-pixel ray directions (H', W', 3) in base_link.

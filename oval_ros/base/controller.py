@@ -34,6 +34,7 @@ from enum import Enum
 
 from oval_ros.actions import FORWARD_STEP_M, TURN_ANGLE_RAD, Action
 from oval_ros.geometry import wrap_angle
+from oval_ros.robot import DEFAULT_ROBOT
 
 TILT_REFUSAL = "this base's camera cannot tilt"
 
@@ -107,10 +108,11 @@ class ControllerConfig:
         stall_time: no progress for this long while driving means BLOCKED (s).
     """
 
-    max_linear_speed: float = 0.3
-    max_angular_speed: float = 1.0
-    linear_accel: float = 0.5
-    angular_accel: float = 2.0
+    # The base's motion limits: the simulated robot's unless a description says otherwise.
+    max_linear_speed: float = DEFAULT_ROBOT.limits.max_linear_speed
+    max_angular_speed: float = DEFAULT_ROBOT.limits.max_angular_speed
+    linear_accel: float = DEFAULT_ROBOT.limits.linear_accel
+    angular_accel: float = DEFAULT_ROBOT.limits.angular_accel
     position_tolerance: float = 0.02
     yaw_tolerance: float = 0.035
     control_rate: float = 20.0

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from oval_ros.base.clearance import camera_rays
 from oval_ros.base.controller import Pose2D
 from oval_ros.geometry import CameraIntrinsics, wrap_angle
+from oval_ros.robot import DEFAULT_ROBOT
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,7 @@ def render_depth(
     camera_tilt: float,
     boxes: list[Box],
     floor: bool = True,
-    camera_x: float = 0.0,
+    camera_x: float = DEFAULT_ROBOT.camera.x,
     max_range: float = math.inf,
 ) -> NDArray[np.float32]:
     """Planar depth (32FC1 metres, NaN = no return) of a floor at z = 0 and ``boxes``.

@@ -12,24 +12,27 @@ from scipy import ndimage
 
 from oval_ros.geometry import CameraIntrinsics, backproject_pixels, transform_points
 from oval_ros.mapping.grid import FloatArray, GrowingGrid, IntArray
+from oval_ros.robot import DEFAULT_ROBOT
 
 BoolArray = NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
 class ObstacleMapConfig:
-    """Tunables of the obstacle map; defaults suit a 0.88 m camera with 0.5-5 m depth."""
+    """Tunables of the obstacle map; the defaults are the simulated robot's
+    (:data:`oval_ros.robot.DEFAULT_ROBOT`: its depth range and footprint)."""
 
     resolution: float = 0.05
-    min_depth: float = 0.5
-    max_depth: float = 5.0
+    min_depth: float = DEFAULT_ROBOT.sensor.depth_min
+    max_depth: float = DEFAULT_ROBOT.sensor.depth_max
     obstacle_min_height: float = 0.10
     obstacle_max_height: float = 1.5
     # Points this close to the floor plane are floor: they mark their cell seen-free.
     floor_tolerance: float = 0.05
     # Every pixel_stride-th row and column is used (speed); 1 = every pixel.
     pixel_stride: int = 2
-    robot_radius: float = 0.18
+    # Obstacles are inflated by this (the base's radius, plus a margin where wanted).
+    robot_radius: float = DEFAULT_ROBOT.radius
     # Enclosed unexplored blobs up to this area (m²) are absorbed into the explored area.
     speck_max_area: float = 0.1
     # Floor returns needed in a remembered obstacle cell (without a new hit) to clear it.

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.mapping.grid import FloatArray
+from oval_ros.robot import DEFAULT_ROBOT
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,7 @@ def look_around(
     walls: list[Wall],
     intrinsics: CameraIntrinsics,
     positions: list[tuple[float, float]],
-    camera_height: float = 0.88,
+    camera_height: float = DEFAULT_ROBOT.camera.height,
     n_yaw: int = 12,
 ) -> None:
     """Render and integrate a full turn of ``n_yaw`` views at each position."""

@@ -73,6 +73,7 @@ from oval_ros.memory.persistence import MemoryDB
 from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, QueryConfig, QueryResult, labels_naming, query
 from oval_ros.memory.spatial import SpatialGrid
+from oval_ros.robot import DEFAULT_ROBOT
 
 REASON_SCORE_NOT_FINITE = "score_not_finite"
 REASON_SCORE_RANGE = "score_out_of_range"
@@ -98,7 +99,7 @@ class MemoryConfig:
     synchronous: str = "FULL"
     # Camera height above the floor (m): floor_z = camera z − this, so that floor points
     # around an object's base are left out of its position; None: floor unknown.
-    camera_height: float | None = 0.88
+    camera_height: float | None = DEFAULT_ROBOT.camera.height
 
 
 @dataclass(frozen=True)

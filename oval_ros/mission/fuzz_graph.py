@@ -21,7 +21,6 @@ synchroniser. Services are called one request at a time and every answer is awai
 from __future__ import annotations
 
 import ctypes
-import math
 import os
 import re
 import resource
@@ -82,6 +81,7 @@ from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.mission.graph import executable
 from oval_ros.nodes.common import DROP_LOG_PERIOD_ENV
+from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
     frontiers_to_msg,
     intrinsics_to_camera_info,
@@ -102,7 +102,7 @@ from sim_bridge.world_generator import generate_world
 
 WORLD_SEED = 0
 # The fuzz frames' camera: small (cheap to integrate) but a real pinhole.
-FRAME = CameraIntrinsics.from_hfov(64, 48, math.radians(79.0))
+FRAME = CameraIntrinsics.from_hfov(64, 48, DEFAULT_ROBOT.sensor.hfov)
 CAMERA_FRAME, MAP_FRAME = "camera_color_optical_frame", "map"
 # The session of the memory node the fuzz pretends to be (the real one is random).
 FUZZ_SESSION = 12345
@@ -300,14 +300,16 @@ def frame_messages(stamp_ns: int, instance: int = 1) -> dict[str, Any]:
     cam = Header(stamp=ns_to_stamp(stamp_ns), frame_id=CAMERA_FRAME)
     v = np.arange(FRAME.height, dtype=np.float64)[:, None]
     ray_down = (v - FRAME.cy) / FRAME.fy
-    floor = np.where(ray_down > 0, 0.88 / np.maximum(ray_down, 1e-9), np.inf)
+    floor = np.where(ray_down > 0, DEFAULT_ROBOT.camera.height / np.maximum(ray_down, 1e-9),
+                     np.inf)
     depth = np.broadcast_to(np.minimum(floor, 2.0), (FRAME.height, FRAME.width))
     rgb = np.random.default_rng(7).integers(0, 255, (FRAME.height, FRAME.width, 3),
                                             dtype=np.uint8)
     seg = np.full((FRAME.height, FRAME.width), -1, dtype=np.int32)
     seg[16:32, 20:40] = instance
     pose = PoseStamped(header=Header(stamp=cam.stamp, frame_id=MAP_FRAME),
-                       pose=matrix_to_pose(camera_pose_matrix(1.0, 1.0, 0.0, 0.88, 0.0)))
+                       pose=matrix_to_pose(camera_pose_matrix(
+                           1.0, 1.0, 0.0, DEFAULT_ROBOT.camera.height, 0.0)))
     det = Detections(header=cam, detections=[Detection(
         label="red cup", score=0.8,
         box=RegionOfInterest(x_offset=20, y_offset=16, width=20, height=16))])

@@ -63,6 +63,7 @@ from oval_ros.detections import Detection
 from oval_ros.navigation.agent import AgentRun, OvalAgent
 from oval_ros.navigation.percept import Percept
 from oval_ros.navigation.verification import describe
+from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
 from oval_ros.stamp_guard import ahead_of_clock
 
 PARTS = ("map", "frontiers", "memory")
@@ -129,12 +130,14 @@ class FrameSync:
     """
 
     def __init__(self, reporter: Reporter, capacity: int = 32,
-                 max_future_ns: int | None = None) -> None:
+                 max_future_ns: int | None = None,
+                 robot: RobotDescription = DEFAULT_ROBOT) -> None:
         if capacity < 2:  # the awaited frame plus a newer one
             raise ValueError("capacity must be >= 2")
         if max_future_ns is not None and max_future_ns <= 0:
             raise ValueError("max_future_ns must be > 0")
         self.reporter = reporter
+        self.robot = robot  # the percept is the base's pose, from the camera's
         self.capacity = capacity
         self.max_future_ns = max_future_ns
         self._frames: OrderedDict[int, _Frame] = OrderedDict()
@@ -256,7 +259,8 @@ class FrameSync:
         pose = frame.pose
         if frame.detections is None or pose is None or self.camera is None:
             raise ValueError(f"frame {_s(stamp)} is not complete")
-        return Percept(pose.x, pose.y, pose.yaw, pose.tilt, collided, frame.detections,
+        x, y, yaw = self.robot.base_on_floor(pose.x, pose.y, pose.yaw)
+        return Percept(x, y, yaw, pose.tilt, collided, frame.detections,
                        self.camera[0], self.camera[1], frame.rgb)
 
     def _ahead(self, stamp: int, clock_ns: int, what: str = "") -> bool:

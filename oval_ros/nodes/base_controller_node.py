@@ -58,6 +58,7 @@ from oval_ros.base.controller import (
 )
 from oval_ros.geometry import CameraIntrinsics, yaw_of
 from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
@@ -125,16 +126,13 @@ class BaseControllerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("base_controller")
+        robot = declare_robot(self)
         d = ControllerConfig()
         self.config = ControllerConfig(
-            max_linear_speed=self._num("max_linear_speed", d.max_linear_speed,
-                                       "forward speed limit (m/s)", 0.01, 5.0),
-            max_angular_speed=self._num("max_angular_speed", d.max_angular_speed,
-                                        "yaw-rate limit (rad/s)", 0.01, 10.0),
-            linear_accel=self._num("linear_accel", d.linear_accel,
-                                   "forward acceleration limit (m/s^2)", 0.01, 20.0),
-            angular_accel=self._num("angular_accel", d.angular_accel,
-                                    "yaw acceleration limit (rad/s^2)", 0.01, 50.0),
+            max_linear_speed=robot.limits.max_linear_speed,
+            max_angular_speed=robot.limits.max_angular_speed,
+            linear_accel=robot.limits.linear_accel,
+            angular_accel=robot.limits.angular_accel,
             position_tolerance=self._num("position_tolerance", d.position_tolerance,
                                          "forward step done this close (m)", 0.001, 0.5),
             yaw_tolerance=self._num("yaw_tolerance", d.yaw_tolerance,
@@ -175,27 +173,17 @@ class BaseControllerNode(Node):
                                  0.1, 60.0),
         )
         c = CorridorConfig()
-        self.corridor = CorridorConfig(
-            robot_radius=self._num("robot_radius", c.robot_radius,
-                                   "base footprint radius (m)", 0.01, 2.0),
-            robot_height=self._num("robot_height", c.robot_height,
-                                   "highest point of the robot above the floor (m)",
-                                   0.05, 3.0),
-            camera_height=self._num("camera_height", c.camera_height,
-                                    "depth camera optical centre above the floor (m)",
-                                    0.01, 3.0),
-            camera_tilt=math.radians(self._num("camera_tilt_deg", 0.0,
-                                               "depth camera pitch, positive up (deg)",
-                                               -89.0, 89.0)),
-            camera_x=self._num("camera_x", c.camera_x,
-                               "depth camera ahead of the base centre (m)", -2.0, 2.0),
+        self.corridor = CorridorConfig.from_robot(
+            robot,
             lateral_margin=self._num("lateral_margin", c.lateral_margin,
                                      "corridor half-width beyond the radius (m)", 0.0, 1.0),
             floor_margin=self._num("floor_margin", c.floor_margin,
                                    "lower points are floor, not obstacles (m)", 0.0, 1.0),
-            near_range=self._num("near_range", 0.5,
+            # Its own: a camera that never reports -inf (0 = no return) needs 0 here.
+            near_range=self._num("near_range", robot.sensor.depth_min,
                                  "depth sensor minimum range: -inf pixels (REP 118) are "
-                                 "obstacles before it; 0 ignores them (m)", 0.0, 5.0),
+                                 "obstacles before it; 0 ignores them (m; default "
+                                 "robot.sensor.depth_min)", 0.0, 5.0),
             stride=declare(self, "depth_stride", c.stride,
                            "use every n-th depth row and column", 1, 32, read_only=True),
         )

@@ -33,6 +33,7 @@ from oval_ros.nodes.common import (
     guard_service,
     run_node,
 )
+from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
@@ -52,18 +53,24 @@ class MappingNode(Node):
 
     def __init__(self) -> None:
         super().__init__("mapping")
+        robot = declare_robot(self)
         self._config = ObstacleMapConfig(
             resolution=declare(self, "resolution", 0.05, "grid cell size (m)", 0.01, 1.0,
                                read_only=True),
-            min_depth=declare(self, "min_depth", 0.5, "nearest depth used (m)", 0.0, 10.0),
-            max_depth=declare(self, "max_depth", 5.0, "farthest depth used (m)", 0.1, 20.0),
+            # Mapping may trust a narrower range than the sensor reports (far stereo depth).
+            min_depth=declare(self, "min_depth", robot.sensor.depth_min, "nearest depth used "
+                              "for mapping (m; default robot.sensor.depth_min)", 0.0, 10.0),
+            max_depth=declare(self, "max_depth", robot.sensor.depth_max, "farthest depth used "
+                              "for mapping (m; default robot.sensor.depth_max)", 0.1, 20.0),
             obstacle_min_height=declare(self, "obstacle_min_height", 0.10,
                                         "lowest obstacle point above the floor (m)", 0.0, 2.0),
             obstacle_max_height=declare(self, "obstacle_max_height", 1.5,
                                         "highest obstacle point above the floor (m)", 0.1, 5.0),
             pixel_stride=declare(self, "pixel_stride", 2, "use every n-th pixel row/column",
                                  1, 16),
-            robot_radius=declare(self, "robot_radius", 0.18, "inflation radius (m)", 0.0, 2.0),
+            robot_radius=robot.radius + declare(
+                self, "inflation_margin", 0.0, "obstacles are inflated by robot.radius plus "
+                "this (m): localisation error", 0.0, 1.0, read_only=True),
             max_extent=declare(self, "max_map_extent", 250.0, "largest side of the map: frames "
                                "that would grow it further are refused (m)", 1.0, 5000.0,
                                read_only=True),
@@ -78,9 +85,8 @@ class MappingNode(Node):
             min_cluster_cells=declare(self, "frontier_min_cluster_cells", 8,
                                       "smaller frontier clusters are dropped", 1, 10000),
         )
-        self._camera_height = declare(self, "camera_height", 0.88,
-                                      "camera height above the floor (m): floor_z = camera z "
-                                      "- camera_height", 0.0, 3.0)
+        # floor_z = camera z - the camera's height above the floor.
+        self._camera_height = robot.camera.height
         self._max_speed = declare(self, "max_speed", 2.0, "poses implying a faster motion "
                                   "are rejected as jumps (m/s)", 0.01, 100.0)
         self._jump_slack = declare(self, "jump_slack", 0.3, "distance always accepted between "

@@ -34,7 +34,6 @@ from oval_ros.memory.features import FeatureConfig
 from oval_ros.memory.feed import MemoryUpdate
 from oval_ros.memory.matching import AssociationConfig, AssociationMode, MatchConfig
 from oval_ros.memory.preprocess import LabelConfig
-from oval_ros.memory.query import QueryConfig
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
 from oval_ros.nodes.common import (
@@ -44,6 +43,8 @@ from oval_ros.nodes.common import (
     guard_service,
     run_node,
 )
+from oval_ros.nodes.robot_params import declare_robot
+from oval_ros.nodes.shared_params import declare_shared_rule
 from oval_ros.nodes.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     MAX_COORDINATE,
@@ -66,7 +67,7 @@ MAX_REQUEST_SYNONYMS = 64
 # Longer scene keys in memory/save and memory/load are refused (keys name scene groups).
 MAX_SCENE_KEY = 256
 # The core's defaults are the parameters' defaults: ROS and in-process runs agree.
-ASSOCIATION, EVIDENCE, QUERY = AssociationConfig(), EvidenceConfig(), QueryConfig()
+ASSOCIATION, EVIDENCE = AssociationConfig(), EvidenceConfig()
 
 
 def default_db_path() -> Path:
@@ -85,6 +86,7 @@ class MemoryNode(Node):
         if len(bins) != 3 or min(bins) < 1:
             raise ValueError("histogram_bins needs three positive integers")
         self._bins = (int(bins[0]), int(bins[1]), int(bins[2]))
+        robot, shared = declare_robot(self), declare_shared_rule(self)
         config = MemoryConfig(
             labels=LabelConfig(max_length=declare(
                 self, "max_label_length", 64, "longer labels are refused", 1, 1024)),
@@ -122,14 +124,8 @@ class MemoryNode(Node):
             evidence=EvidenceConfig(
                 min_weight=declare(self, "evidence_min_weight", EVIDENCE.min_weight,
                                    "evidence weight = score * max(C, this)", 0.0, 1.0),
-                rejection_factor=declare(self, "rejection_factor", EVIDENCE.rejection_factor,
-                                         "a failed verification multiplies the goal's "
-                                         "evidence by this", 0.0, 1.0)),
-            query=QueryConfig(
-                min_share=declare(self, "min_share", QUERY.min_share, "candidate when this "
-                                  "share of the evidence names the goal", 0.0, 1.0),
-                share_step=declare(self, "share_step", QUERY.share_step, "shares rank in steps "
-                                   "of this", 0.01, 1.0)),
+                rejection_factor=shared.rejection_factor),
+            query=shared.query(),
             entry=EntryConfig(
                 buffer_size=declare(self, "buffer_size", 5, "image crops kept per entry (N)",
                                     1, 100),
@@ -138,9 +134,9 @@ class MemoryNode(Node):
                 self, "feature_method", "sift", "local features: sift or orb")),
             use_feature_matching=declare(self, "use_feature_matching", True,
                                          "match crops in the ambiguous band"),
-            camera_height=declare(self, "camera_height", 0.88, "camera above the floor (m): "
-                                  "floor points leave an object's position (0 = floor "
-                                  "unknown)", 0.0, 3.0) or None,
+            # floor_z = camera z - the camera's height: floor points leave an object's
+            # position.
+            camera_height=robot.camera.height,
         )
         db_param = declare(self, "db_path", "", "SQLite file ('' = $ROS_HOME/oval/memory."
                            "sqlite)", read_only=True)

@@ -57,7 +57,6 @@ from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
 from oval_ros.memory.entry import EvidenceConfig
 from oval_ros.memory.feed import MemoryFeed
 from oval_ros.memory.preprocess import LabelCheck, LabelConfig, LabelPreprocessor
-from oval_ros.memory.query import QueryConfig
 from oval_ros.memory.synonyms import LexiconLayer
 from oval_ros.navigation.agent import (
     AgentConfig,
@@ -90,6 +89,8 @@ from oval_ros.nodes.common import (
     guard_service,
     run_node,
 )
+from oval_ros.nodes.robot_params import declare_robot
+from oval_ros.nodes.shared_params import declare_shared_rule
 from oval_ros.nodes.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
@@ -227,7 +228,7 @@ class NavigationNode(Node):
         self._reporter = _Reporter(self, self.drops)
         self.feed = MemoryFeed()
         self.frames = FrameSync(self._reporter,
-                                max_future_ns=round(self._max_future * 1e9))
+                                max_future_ns=round(self._max_future * 1e9), robot=self._robot)
         self.view = MirrorWorldView(self._map_config, self._request_rejection,
                                     self._query_config, self._evidence)
         self.lifelong = LifelongState()
@@ -304,21 +305,16 @@ class NavigationNode(Node):
         resolution = declare(d, "map_resolution", 0.05, "the mapping node's cell size (m); "
                              "float32 map resolutions are snapped to it", 0.01, 1.0,
                              read_only=True)
-        radius = declare(d, "robot_radius", 0.18, "inflation radius (m)", 0.0, 2.0,
+        self._robot = declare_robot(d)
+        margin = declare(d, "inflation_margin", 0.0, "the planner keeps robot.radius plus "
+                         "this from obstacles (m): localisation error", 0.0, 1.0,
                          read_only=True)
-        self._map_config = ObstacleMapConfig(resolution=resolution, robot_radius=radius)
+        self._map_config = ObstacleMapConfig(resolution=resolution,
+                                             robot_radius=self._robot.radius + margin)
         # The mirror answers the agent's memory queries: the same rule as the memory node.
-        self._query_config = QueryConfig(
-            min_share=declare(d, "min_share", QueryConfig.min_share, "candidate when this "
-                              "share of an entry's evidence names the goal (as the memory "
-                              "node's)", 0.0, 1.0, read_only=True),
-            share_step=declare(d, "share_step", QueryConfig.share_step, "candidates rank by "
-                               "share in these steps, then C (as the memory node's)", 0.01,
-                               1.0, read_only=True))
-        self._evidence = EvidenceConfig(rejection_factor=declare(
-            d, "rejection_factor", EvidenceConfig.rejection_factor, "a failed verification "
-            "multiplies the goal's evidence by this (as the memory node's)", 0.0, 1.0,
-            read_only=True))
+        shared = declare_shared_rule(d)
+        self._query_config = shared.query()
+        self._evidence = EvidenceConfig(rejection_factor=shared.rejection_factor)
         self._endpoint = VisionEndpointConfig(
             base_url=declare(d, "vlm_base_url", "", "OpenAI-compatible vision endpoint for "
                              "phi ('' = env OVAL_VLM_BASE_URL)", read_only=True),
