@@ -22,3 +22,11 @@
     odom_noise: 0.0           # std of each tick's relative odometry error (0: odom = map pose)
     odom_seed: 0              # seed of the odometry noise
     odom_frame: odom          # odometry frame (REP 105)
+    # What is published: simulator (everything: segmentation, camera/pose, pose, classes) |
+    # drivers (cmd_vel mode only: colour, depth, camera_info, odom, /clock, TF; the ground
+    # truth only as evaluation/segmentation/image_raw and evaluation/segmentation_classes)
+    outputs: simulator
+    # drivers outputs only:
+    color_exposure_offset: -0.015  # colour stamp minus depth stamp (s); not a multiple of the
+                              # physics period: colour never shares a stamp with depth, odom
+    color_delay: 0.05         # colour published this long after capture (s of sim time; USB)

@@ -22,6 +22,24 @@ pose and the robot's base pose in ``map``. ``sim/reset`` loads a world or an epi
   unless ``odom_noise`` > 0 makes it drift (seeded by ``odom_seed``). TF map -> odom ->
   base_link and base_link -> camera when tf2_msgs is available. ``sim/step`` is refused;
   ``sim/reset`` also zeroes the velocity.
+
+``outputs`` (read-only) picks what is published:
+
+- ``simulator`` (default): everything above, the privileged topics included.
+- ``drivers`` (cmd_vel mode only): only what a real robot's drivers publish, for a rehearsal
+  that uses none of the simulator's privileges: colour, depth, camera_info, odom, /clock,
+  TF odom -> base_link -> camera (no map -> odom: that is a localiser's). Depth and
+  camera_info carry the capture stamp, a physics tick, as odom does; the colour image is
+  stamped ``color_exposure_offset`` from it, which must fall between ticks, so it never
+  shares a stamp with depth or odom (an unsynchronised RGB-D pair; its pixels are rendered
+  at the capture instant), and is published ``color_delay`` of sim time after capture (a
+  USB camera's transfer) from the physics timer, which never waits for it. No
+  ``camera/pose``, ``pose``, ``camera/segmentation/image_raw`` or
+  ``sim/segmentation_classes``: the evaluator's ground truth goes to
+  ``evaluation/segmentation/image_raw`` (stamped like the colour frame, published at
+  capture) and ``evaluation/segmentation_classes`` (latched), for the simulated detection
+  server (``sim_detection_server``) only. A frame whose colour stamp would not be after
+  sim time 0 has no colour.
 """
 
 from __future__ import annotations
@@ -55,7 +73,13 @@ from oval_ros.ros_convert import (
     ns_to_stamp,
     numpy_to_image,
 )
-from sim_bridge.drive import MAX_BACKLOG_S, DriveConfig, FixedRateClock, RateDivider
+from sim_bridge.drive import (
+    MAX_BACKLOG_S,
+    DelayLine,
+    DriveConfig,
+    FixedRateClock,
+    RateDivider,
+)
 from sim_bridge.episodes import Episode
 from sim_bridge.session import SimSession
 from sim_bridge.simulator import Observation, SimConfig
@@ -101,6 +125,22 @@ class SimBridge(Node):
                             " physics_rate", 0.1, 1000.0, read_only=True)
         camera_rate = declare(self, "camera_rate", 5.0, "cmd_vel mode: camera frame rate (Hz),"
                               " at most physics_rate", 0.1, 1000.0, read_only=True)
+        outputs = declare(self, "outputs", "simulator", "what is published: 'simulator' "
+                          "(everything, ground truth included) or 'drivers' (only what a "
+                          "real robot's drivers publish; cmd_vel mode only)", read_only=True)
+        if outputs not in ("simulator", "drivers"):
+            raise ValueError("parameter outputs must be 'simulator' or 'drivers', got "
+                             f"{outputs!r}")
+        if outputs == "drivers" and mode != "cmd_vel":
+            raise ValueError("parameter outputs 'drivers' needs mode 'cmd_vel'")
+        self._drivers = outputs == "drivers"
+        color_offset = declare(self, "color_exposure_offset", -0.015, "drivers outputs: "
+                               "colour stamp minus depth stamp (s; not a multiple of the "
+                               "physics period)", -0.5, 0.5, read_only=True)
+        self._color_offset_ns = round(color_offset * 1e9)
+        color_delay = declare(self, "color_delay", 0.05, "drivers outputs: colour published "
+                              "this long after capture (s of sim time)", 0.0, 1.0,
+                              read_only=True)
         for name, rate in (("odom_rate", odom_rate), ("camera_rate", camera_rate)):
             if rate > physics_rate:
                 raise ValueError(f"parameter {name} ({rate} Hz) exceeds physics_rate "
@@ -121,6 +161,12 @@ class SimBridge(Node):
         )
         self._odom_frame = declare(self, "odom_frame", "odom", "odometry frame (REP 105)",
                                    read_only=True)
+        # Depth and odom are stamped on the physics ticks: a colour stamp between two ticks
+        # is never one of theirs.
+        if self._drivers and self._color_offset_ns % drive.period_ns == 0:
+            raise ValueError(f"parameter color_exposure_offset ({color_offset} s) must not be "
+                             f"a multiple of the physics period ({drive.dt} s): colour would "
+                             "share stamps with depth and odom")
         self.session = SimSession(cfg, step_duration,
                                   drive=drive if mode == "cmd_vel" else None)
         self._drops = DropCounter(self)
@@ -129,13 +175,19 @@ class SimBridge(Node):
             Image, "camera/color/image_raw", qos.SENSOR_PUB)
         self._pub_depth = self.create_publisher(
             Image, "camera/depth/image_raw", qos.SENSOR_PUB)
+        # Drivers outputs: ground truth only under evaluation/, and no poses (a localiser's).
+        ground_truth = "evaluation/" if self._drivers else "camera/"
         self._pub_seg = self.create_publisher(
-            Image, "camera/segmentation/image_raw", qos.SENSOR_PUB)
+            Image, f"{ground_truth}segmentation/image_raw", qos.SENSOR_PUB)
         self._pub_info = self.create_publisher(CameraInfo, "camera/camera_info", qos.SENSOR_PUB)
-        self._pub_cam_pose = self.create_publisher(PoseStamped, "camera/pose", qos.SENSOR_PUB)
-        self._pub_pose = self.create_publisher(PoseStamped, "pose", qos.SENSOR_PUB)
+        if not self._drivers:
+            self._pub_cam_pose = self.create_publisher(PoseStamped, "camera/pose",
+                                                       qos.SENSOR_PUB)
+            self._pub_pose = self.create_publisher(PoseStamped, "pose", qos.SENSOR_PUB)
         self._pub_classes = self.create_publisher(
-            SegmentationClasses, "sim/segmentation_classes", qos.LATCHED)
+            SegmentationClasses,
+            "evaluation/segmentation_classes" if self._drivers else "sim/segmentation_classes",
+            qos.LATCHED)
         self._pub_clock = self.create_publisher(Clock, "/clock", qos.CLOCK)
         self._pub_tf = (
             self.create_publisher(TFMessage, "/tf", qos.COMMANDS) if TFMessage else None
@@ -146,6 +198,9 @@ class SimBridge(Node):
                             guard_service(self._drops, "sim/step", self._on_step))
         if mode == "cmd_vel":
             self._setup_cmd_vel(drive, odom_rate, camera_rate)
+            # Frames waiting out color_delay: one per camera period, plus those of resets.
+            self._color_line = DelayLine(round(color_delay * 1e9),
+                                         math.ceil(color_delay * camera_rate) + 8)
         self.create_service(SimReset, "sim/reset",
                             guard_service(self._drops, "sim/reset", self._on_reset))
         # Ground truth: for the evaluator only; no robot node calls it.
@@ -272,6 +327,8 @@ class SimBridge(Node):
             self._publish_frame(self.session.observe())  # publishes /clock too
         else:
             self._pub_clock.publish(Clock(clock=ns_to_stamp(self.session.stamp_ns)))
+        if self._drivers:
+            self._publish_due_color()
 
     def _publish_odom(self) -> None:
         drive = self.session.drive
@@ -287,10 +344,13 @@ class SimBridge(Node):
         if self._pub_tf is not None:
             pose = self.session.sim.pose
             t_map_base = base_pose_matrix(pose.x, pose.y, pose.yaw, z)
-            # map -> odom is what a localiser would publish; here it is known exactly.
-            self._publish_transforms(
-                [(self._map_frame, self._odom_frame, t_map_base @ np.linalg.inv(t_odom_base)),
-                 (self._odom_frame, self._base_frame, t_odom_base)])
+            # map -> odom is what a localiser would publish; here it is known exactly, which
+            # drivers outputs do not give away.
+            links = [(self._odom_frame, self._base_frame, t_odom_base)]
+            if not self._drivers:
+                links.insert(0, (self._map_frame, self._odom_frame,
+                                 t_map_base @ np.linalg.inv(t_odom_base)))
+            self._publish_transforms(links)
 
     # -- publishing -------------------------------------------------------------------
     def _header(self, frame_id: str) -> Header:
@@ -305,6 +365,9 @@ class SimBridge(Node):
         self._pub_classes.publish(msg)
 
     def _publish_frame(self, obs: Observation) -> None:
+        if self._drivers:
+            self._publish_driver_frame(obs)
+            return
         stamp = ns_to_stamp(self.session.stamp_ns)
         self._pub_clock.publish(Clock(clock=stamp))
         cam = self._header(self._camera_frame)
@@ -321,6 +384,31 @@ class SimBridge(Node):
         self._pub_rgb.publish(numpy_to_image(obs.rgb, "rgb8", cam))
         if self._pub_tf is not None:
             self._publish_tf(t_map_base, obs)
+
+    def _publish_driver_frame(self, obs: Observation) -> None:
+        captured_ns = self.session.stamp_ns
+        self._pub_clock.publish(Clock(clock=ns_to_stamp(captured_ns)))
+        cam = self._header(self._camera_frame)
+        self._pub_info.publish(intrinsics_to_camera_info(obs.intrinsics, cam))
+        self._pub_depth.publish(numpy_to_image(obs.depth, "32FC1", cam))
+        color_ns = captured_ns + self._color_offset_ns
+        if color_ns > 0:
+            color = Header(stamp=ns_to_stamp(color_ns), frame_id=self._camera_frame)
+            self._pub_seg.publish(numpy_to_image(obs.seg, "32SC1", color))
+            try:
+                self._color_line.push(captured_ns, numpy_to_image(obs.rgb, "rgb8", color))
+            except OverflowError as err:
+                self._drops.drop("color_backlog", f"colour frame not sent: {err}")
+        if self._pub_tf is not None:
+            t_map_base = base_pose_matrix(
+                obs.pose.x, obs.pose.y, obs.pose.yaw, float(obs.T_map_optical[2, 3])
+                - self.session.config.camera_height)
+            self._publish_tf(t_map_base, obs)
+        self._publish_due_color()
+
+    def _publish_due_color(self) -> None:
+        for msg in self._color_line.due(self.session.stamp_ns):
+            self._pub_rgb.publish(msg)
 
     def _publish_tf(self, t_map_base: np.ndarray, obs: Observation) -> None:
         t_base_cam = np.linalg.inv(t_map_base) @ obs.T_map_optical

@@ -18,7 +18,7 @@ from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.nodes.shared_params import declare_shared_rule
 
 NODES = ["sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller",
-         "detector"]
+         "detector", "sim_detection_server"]
 DERIVED = re.compile(r"default (robot\.[a-z_.]+[a-z])")
 SHARED = ("min_share", "share_step", "rejection_factor")
 
