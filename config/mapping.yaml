@@ -20,5 +20,6 @@
     reliable_sensors: false   # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0             # frames further ahead of the node clock are refused (s)
     max_backwards_stamp: 1.0          # further back than the newest frame = restart: resync (s)
+    sync_slop: 0.03                   # info/pose matched to the depth frame within this (s)
     map_dir: ""                       # map/save, map/load confined here ("" = $ROS_HOME/oval/maps)
     max_map_cells: 4096               # map/load refuses images with more pixels per side

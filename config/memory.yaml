@@ -32,6 +32,9 @@
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0         # frames further ahead of the node clock are refused (s)
     max_backwards_stamp: 1.0      # further back than the newest frame = restart: resync (s)
+    sync_slop: 0.03               # colour/info/pose/detections matched within this (s)
+    max_detection_delay: 3.0      # detections join their frame up to this late (s)
+    max_buffered_frames: 100      # recent frames kept for late detections
     use_wordnet: true             # WordNet layer where installed (nltk + Debian wordnet-base)
     wordnet_dir: ""               # "" = $NLTK_DATA/corpora/wordnet
     use_spelling: true            # correct one-edit typing mistakes against the lexicon's words

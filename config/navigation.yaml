@@ -10,6 +10,7 @@
                                   # sim/step (simulator) or base_controller/execute (real base)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0         # inputs further ahead of the node clock are refused (s)
+    sync_slop: 0.03               # detections/colour join the nearest frame within this (s)
     map_frame: map                # frame of map and poses
     map_resolution: 0.05          # the mapping node's cell size (m)
     inflation_margin: 0.0         # the planner keeps robot.radius + this from obstacles (m)

@@ -66,6 +66,10 @@
                                  # for localisation error (> the corridor's radius)
     max_steps: 500               # the paper's step budget per goal
     verify_look_down: false      # the OAK-D cannot tilt: base_controller refuses LOOK_DOWN
+    sync_slop: 0.03              # s; the OAK-D stamps colour and stereo depth at their own
+                                 # exposures, 10-30 ms apart at 30 fps (check yours:
+                                 # ros2 topic echo <topic> --field header.stamp); less
+                                 # than one 33 ms period
 
 /**/mapping:
   ros__parameters:
@@ -77,9 +81,13 @@
     max_speed: 1.0               # m/s; faster implied motion is a localisation jump
     reliable_sensors: false      # REP 2003: best effort
     map_frame: map               # the localiser's fixed frame
+    sync_slop: 0.03              # s; camera_info and pose to the depth frame (as navigation)
 
 /**/memory:
   ros__parameters:
     reliable_sensors: false      # REP 2003: best effort
     map_frame: map               # frame of entry positions
     scene_key: home              # the memory group loaded at start-up (one per floor)
+    sync_slop: 0.03              # s; colour to depth, detections to colour (as navigation)
+    max_detection_delay: 3.0     # s; a detector on a GPU box over Wi-Fi answers in 0.2-2 s
+    max_buffered_frames: 100     # 3.3 s of 30 Hz frames, each with its colour and depth

@@ -102,12 +102,12 @@ class StampGuard:
         self.refused = 0
         self.restarts = 0
 
-    def add(self, stream: str, stamp_ns: int, item: Any, clock_ns: int) -> dict[str, Any] | None:
+    def add(self, stream: str, stamp_ns: int, item: Any, clock_ns: int) -> list[dict[str, Any]]:
         """Add one item stamped ``stamp_ns`` when the node's clock reads ``clock_ns``
-        (0 or less = not known yet); returns the complete set it completes, if any."""
+        (0 or less = not known yet); returns the sets it completes (oldest first)."""
         if stamp_ns < 0:
             self._refuse(f"{stream} stamped {_s(stamp_ns)}, before the epoch")
-            return None
+            return []
         newest = self.sync.newest_complete
         if newest is not None and ahead_of_clock(newest, clock_ns, self._future_ns):
             self._restart(newest, clock_ns, " (the node's clock)")
@@ -115,7 +115,7 @@ class StampGuard:
             self._refuse(f"{stream} stamped {_s(stamp_ns)} is more than "
                          f"{self.config.max_future:g} s ahead of the node's clock "
                          f"({_s(clock_ns)})")
-            return None
+            return []
         newest = self.sync.newest_complete
         if newest is not None and stamp_ns < newest - self._backwards_ns:
             self._restart(newest, stamp_ns, "")

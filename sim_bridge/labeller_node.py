@@ -1,6 +1,6 @@
 """``auto_labeller`` node: the simulator's open-vocabulary detector stand-in.
 
-Segmentation (32SC1) + depth (32FC1) frames with the same stamp, and the simulator's
+Segmentation (32SC1) + depth (32FC1) frames (matched within ``sync_slop``), and the simulator's
 instance-class table, in; ``detections`` (oval_interfaces/Detections, same stamp and frame)
 out. A real labeller (Grounded-SAM2, Florence-2) replaces this node by publishing the same
 message on the same topic.
@@ -15,7 +15,7 @@ from sensor_msgs.msg import Image
 
 from oval_ros import qos
 from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
-from oval_ros.nodes.stamp_params import declare_stamp_guard
+from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     depth_to_metres,
@@ -56,7 +56,8 @@ class AutoLabellerNode(Node):
         # far ahead, or a source whose time starts again, must not stop every later frame.
         self._sync = StampGuard(
             StampSynchronizer(("seg", "depth"),
-                              on_discard=lambda why: self.drops.drop("unmatched_stamp", why)),
+                              on_discard=lambda why: self.drops.drop("unmatched_stamp", why),
+                              pivot="depth", slop=declare_sync_slop(self)),
             declare_stamp_guard(self), on_refuse=lambda why: self.drops.drop("future_stamp", why),
             on_restart=lambda message: self.get_logger().warn(message, throttle_duration_sec=5.0))
         self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
@@ -89,10 +90,13 @@ class AutoLabellerNode(Node):
         self._sync.reset()
 
     def _on_image(self, stream: str, msg: Image) -> None:
-        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
-                               self.get_clock().now().nanoseconds)
-        if frame is None:
-            return
+        for frame in self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
+                                    self.get_clock().now().nanoseconds):
+            self._label(frame)
+
+    def _label(self, frame: dict[str, Image]) -> None:
+        """Detections of one segmentation + depth pair, stamped like the segmentation (the
+        colour image it was rendered with)."""
         try:
             seg = image_to_numpy(frame["seg"], ("32SC1",)).astype(np.int32, copy=False)
             depth = depth_to_metres(frame["depth"])

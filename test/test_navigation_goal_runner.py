@@ -10,6 +10,7 @@ import math
 from collections.abc import Generator, Sequence
 from typing import Any
 
+import numpy as np
 import pytest
 
 from oval_ros.actions import Action
@@ -404,3 +405,54 @@ def test_camera_pose_from_the_optical_frame() -> None:
 def test_timeouts_must_be_positive() -> None:
     with pytest.raises(ValueError):
         RunnerConfig(sync_timeout=0.0)
+
+
+POSE = CameraPose(0.0, 0.0, 0.0, 0.0)
+DET = Detection("cup", 0.9, (0, 0, 4, 4))
+
+
+def test_detections_and_images_join_the_nearest_frame_within_the_slop() -> None:
+    log = Log()
+    frames = FrameSync(log, slop_ns=30 * MS)
+    frames.set_camera(8, 8)
+    frames.action_answered(1000 * MS)
+    for k in range(4):
+        frames.add_pose(1000 * MS + k * 200 * MS, POSE)
+    rgb = np.zeros((8, 8, 3), np.uint8)
+    # Colour 10-30 ms off the depth (pose) stamps; detections of frame 1 arrive last (late).
+    assert frames.add_rgb(1000 * MS - 20 * MS, rgb)  # before the floor, within the slop
+    frames.add_detections(1000 * MS - 20 * MS, [DET])
+    frames.add_detections(1400 * MS + 12 * MS, [])
+    frames.add_detections(1600 * MS + 31 * MS, [DET])  # beyond the slop: no frame's
+    assert frames.complete(1000 * MS) and not frames.complete(1200 * MS)
+    assert frames.complete(1400 * MS) and not frames.complete(1600 * MS)
+    assert frames.percept(1000 * MS, False).detections == (DET,)
+    assert frames.percept(1000 * MS, False).rgb is rgb
+    assert frames.percept(1400 * MS, False).rgb is None
+    frames.add_detections(1200 * MS + 25 * MS, [DET])
+    assert frames.complete(1200 * MS) and frames.next_complete_after(1000 * MS) == 1200 * MS
+    assert not log.drops
+
+
+def test_detections_after_the_newest_frame_wait_for_the_next_pose() -> None:
+    frames = FrameSync(Log(), slop_ns=30 * MS)
+    frames.add_pose(1000 * MS, POSE)
+    frames.add_detections(1020 * MS, [DET])  # a pose at 1033 ms would be nearer
+    assert not frames.complete(1000 * MS)
+    frames.add_pose(1033 * MS, POSE)
+    assert frames.complete(1033 * MS) and not frames.complete(1000 * MS)
+    frames.add_pose(1066 * MS, POSE)
+    frames.add_detections(1047 * MS, [])  # nearer to 1033, already joined: the nearest
+    assert not frames.complete(1066 * MS)
+
+
+def test_inputs_older_than_the_floor_by_more_than_the_slop_are_stale() -> None:
+    log = Log()
+    frames = FrameSync(log, slop_ns=30 * MS)
+    frames.action_answered(1000 * MS)
+    frames.action_answered(2000 * MS)
+    assert frames.add_detections(1980 * MS, [])  # of the floor's frame
+    assert not frames.add_detections(1960 * MS, [])  # taken while the action ran
+    assert not frames.add_detections(960 * MS, []) and log.reasons() == ["stale_frame"]
+    with pytest.raises(ValueError):
+        FrameSync(log, slop_ns=-1)

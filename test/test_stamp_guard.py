@@ -26,8 +26,10 @@ class Recorder:
     def frame(self, t: float, clock: float) -> dict[str, Any] | None:
         """Both streams at ``t`` seconds while the node's clock reads ``clock`` seconds."""
         stamp, now = round(t * NS), round(clock * NS)
-        assert self.guard.add("depth", stamp, f"d{t}", now) is None
-        return self.guard.add("pose", stamp, f"p{t}", now)
+        assert self.guard.add("depth", stamp, f"d{t}", now) == []
+        sets = self.guard.add("pose", stamp, f"p{t}", now)
+        assert len(sets) <= 1
+        return sets[0] if sets else None
 
 
 def test_a_far_future_set_is_refused_and_the_next_genuine_one_delivered() -> None:
@@ -47,7 +49,7 @@ def test_without_the_guard_one_future_set_poisons_the_synchroniser() -> None:
     for t in (10.0, 10.0 + 1e6, 10.25, 11.0):
         sync.add("depth", round(t * NS), t)
         done = sync.add("pose", round(t * NS), t)
-        assert (done is not None) == (t in (10.0, 10.0 + 1e6)), t
+        assert bool(done) == (t in (10.0, 10.0 + 1e6)), t
 
 
 def test_stamps_a_little_ahead_of_the_clock_are_accepted() -> None:
@@ -107,20 +109,20 @@ def test_small_reorderings_are_dropped_as_before_without_a_reset() -> None:
     r = Recorder(max_backwards=1.0)
     assert r.frame(5.0, 5.0) is not None
     stale = round(4.25 * NS)
-    assert r.guard.add("depth", stale, "late", round(5.0 * NS)) is None
+    assert r.guard.add("depth", stale, "late", round(5.0 * NS)) == []
     assert len(r.discarded) == 1 and "arrived after a newer complete frame" in r.discarded[0]
     exact = round(4.0 * NS)  # exactly max_backwards old: still a reordering
-    assert r.guard.add("pose", exact, "late", round(5.0 * NS)) is None
+    assert r.guard.add("pose", exact, "late", round(5.0 * NS)) == []
     assert len(r.discarded) == 2 and not r.restarts
     assert r.sync.newest_complete == 5 * NS
     # One nanosecond more is a restart.
-    assert r.guard.add("pose", exact - 1, "x", round(5.0 * NS)) is None
+    assert r.guard.add("pose", exact - 1, "x", round(5.0 * NS)) == []
     assert r.guard.restarts == 1 and r.sync.newest_complete is None
 
 
 def test_negative_stamps_and_reset() -> None:
     r = Recorder()
-    assert r.guard.add("depth", -1, "x", NS) is None
+    assert r.guard.add("depth", -1, "x", NS) == []
     assert r.guard.refused == 1 and "before the epoch" in r.refused[0]
     assert r.frame(1.0, 1.0) is not None
     r.guard.reset()
@@ -131,10 +133,10 @@ def test_negative_stamps_and_reset() -> None:
 
 def test_callbacks_are_optional_and_config_is_checked() -> None:
     guard = StampGuard(StampSynchronizer(("a",)), StampGuardConfig())
-    assert guard.add("a", 10 * NS, 1, NS) is None and guard.refused == 1
-    assert guard.add("a", NS, 1, NS) == {"a": 1}
-    assert guard.add("a", 100 * NS, 2, 0) == {"a": 2}
-    assert guard.add("a", NS, 3, 0) == {"a": 3} and guard.restarts == 1
+    assert guard.add("a", 10 * NS, 1, NS) == [] and guard.refused == 1
+    assert guard.add("a", NS, 1, NS) == [{"a": 1}]
+    assert guard.add("a", 100 * NS, 2, 0) == [{"a": 2}]
+    assert guard.add("a", NS, 3, 0) == [{"a": 3}] and guard.restarts == 1
     for bad in ((0.0, 1.0), (1.0, -1.0), (float("nan"), 1.0)):
         with pytest.raises(ValueError):
             StampGuardConfig(*bad)

@@ -5,6 +5,9 @@ The navigation node is an adapter around two objects:
 - :class:`FrameSync` (one per node) buffers what arrives about camera frames — detections,
   camera pose, optionally the colour image, each by stamp — and the stamp of the newest
   map, frontiers and memory publication, and builds the agent's :class:`Percept` of a frame.
+  A frame is the camera pose's stamp (the depth image's); detections and the colour image,
+  stamped with the colour image's stamp, join the frame whose stamp is nearest within the
+  slop, whenever they arrive.
 - :class:`GoalRunner` (one per goal) drives Algorithm 1 through plain calls: the adapter
   reports answers (:meth:`GoalRunner.on_query_answer`, :meth:`GoalRunner.on_step_answer`)
   and calls :meth:`GoalRunner.tick` after every event and on a timer; ``tick`` says what
@@ -122,6 +125,10 @@ class FrameSync:
     new timeline's small stamps must not be the ones evicted), and always the floor's frame
     while it is awaited.
 
+    Detections and images join the frame (a pose's stamp) nearest to their stamp within
+    ``slop_ns`` (0: the same stamp), once no nearer pose can come (one at or after their
+    stamp has arrived, or they are not after the frame's).
+
     Every input may carry the node's clock (``clock_ns``; 0 = not known yet). With
     ``max_future_ns`` set, an input stamped further ahead of it is refused ("future_stamp"),
     and a map / frontiers / memory stamp kept from before the clock fell behind it (the
@@ -131,9 +138,12 @@ class FrameSync:
 
     def __init__(self, reporter: Reporter, capacity: int = 32,
                  max_future_ns: int | None = None,
-                 robot: RobotDescription = DEFAULT_ROBOT) -> None:
+                 robot: RobotDescription = DEFAULT_ROBOT, slop_ns: int = 0) -> None:
         if capacity < 2:  # the awaited frame plus a newer one
             raise ValueError("capacity must be >= 2")
+        if slop_ns < 0:
+            raise ValueError("slop_ns must be >= 0")
+        self.slop_ns = slop_ns
         if max_future_ns is not None and max_future_ns <= 0:
             raise ValueError("max_future_ns must be > 0")
         self.reporter = reporter
@@ -154,7 +164,7 @@ class FrameSync:
                        clock_ns: int = 0) -> bool:
         """The detections of frame ``stamp``; False when refused (older than the floor, or
         ahead of the clock)."""
-        frame = self._frame(stamp, "detections", clock_ns)
+        frame = self._frame(stamp, "detections", clock_ns, self.slop_ns)
         if frame is not None:
             frame.detections = tuple(detections)
         return frame is not None
@@ -168,7 +178,7 @@ class FrameSync:
 
     def add_rgb(self, stamp: int, rgb: NDArray[np.uint8], clock_ns: int = 0) -> bool:
         """The colour image of frame ``stamp`` (only the vision endpoint reads it)."""
-        frame = self._frame(stamp, "image", clock_ns)
+        frame = self._frame(stamp, "image", clock_ns, self.slop_ns)
         if frame is not None:
             frame.rgb = rgb
         return frame is not None
@@ -220,7 +230,7 @@ class FrameSync:
             self.floor = self._previous_floor = stamp
             return True
         self._previous_floor, self.floor = self.floor, stamp
-        for old in [s for s in self._frames if s < stamp]:
+        for old in [s for s in self._frames if s < stamp - self.slop_ns]:
             del self._frames[old]  # never used again: decisions are on frames >= the floor
         return False
 
@@ -228,7 +238,8 @@ class FrameSync:
     def complete(self, stamp: int) -> bool:
         """Whether detections and pose of frame ``stamp`` have arrived."""
         frame = self._frames.get(stamp)
-        return frame is not None and frame.detections is not None and frame.pose is not None
+        return (frame is not None and frame.pose is not None
+                and self._joined(stamp, "detections") is not None)
 
     def behind(self, stamp: int) -> list[str]:
         """Which of map / frontiers / memory have not reached frame ``stamp`` yet."""
@@ -255,13 +266,30 @@ class FrameSync:
 
     def percept(self, stamp: int, collided: bool) -> Percept:
         """The agent's percept of complete frame ``stamp`` (camera size known)."""
-        frame = self._frames[stamp]
-        pose = frame.pose
-        if frame.detections is None or pose is None or self.camera is None:
+        pose = self._frames[stamp].pose
+        joined, image = self._joined(stamp, "detections"), self._joined(stamp, "rgb")
+        if joined is None or joined.detections is None or pose is None or self.camera is None:
             raise ValueError(f"frame {_s(stamp)} is not complete")
         x, y, yaw = self.robot.base_on_floor(pose.x, pose.y, pose.yaw)
-        return Percept(x, y, yaw, pose.tilt, collided, frame.detections,
-                       self.camera[0], self.camera[1], frame.rgb)
+        return Percept(x, y, yaw, pose.tilt, collided, joined.detections,
+                       self.camera[0], self.camera[1], None if image is None else image.rgb)
+
+    def _joined(self, stamp: int, part: str) -> _Frame | None:
+        """The entry whose ``part`` ("detections" or "rgb") joins frame ``stamp``: the
+        nearest within the slop that is no nearer another frame's pose, and decided (its
+        own entry when the slop is 0)."""
+        poses = [s for s, f in self._frames.items() if f.pose is not None]
+        best: int | None = None
+        for s, f in self._frames.items():
+            if getattr(f, part) is None or abs(s - stamp) > self.slop_ns:
+                continue
+            if any(abs(s - p) < abs(s - stamp) for p in poses):
+                continue  # another frame's
+            if s > stamp and max(poses, default=-1) < s:
+                continue  # a nearer pose may still come
+            if best is None or (abs(s - stamp), s) < (abs(best - stamp), best):
+                best = s
+        return None if best is None else self._frames[best]
 
     def _ahead(self, stamp: int, clock_ns: int, what: str = "") -> bool:
         """Whether ``stamp`` is too far ahead of a known clock; refused (counted) when
@@ -275,14 +303,16 @@ class FrameSync:
                                f"({_s(clock_ns)}): refused")
         return True
 
-    def _frame(self, stamp: int, what: str, clock_ns: int) -> _Frame | None:
+    def _frame(self, stamp: int, what: str, clock_ns: int, slop_ns: int = 0) -> _Frame | None:
+        """The entry for an input stamped ``stamp`` (None: refused); one that joins a
+        frame up to ``slop_ns`` later is not stale up to that much before the floor."""
         if stamp < 0:
             self.reporter.drop("bad_stamp", f"{what} stamped {stamp} ns: refused")
             return None
         if self._ahead(stamp, clock_ns, what):
             return None
-        if stamp < self.floor:
-            if stamp <= self._previous_floor:
+        if stamp < self.floor - slop_ns:
+            if stamp <= self._previous_floor - slop_ns:
                 self.reporter.drop("stale_frame", f"{what} of frame {_s(stamp)}, older than "
                                    f"frame {_s(self.floor)} of the last answer: refused")
             return None  # else taken while the action ran: not needed
@@ -290,8 +320,9 @@ class FrameSync:
         if frame is None:
             frame = self._frames[stamp] = _Frame()
             if len(self._frames) > self.capacity:
-                # The earliest to appear goes, unless it is the answered frame (awaited).
-                oldest = next(s for s in self._frames if s != self.floor)
+                # The earliest to appear goes, unless it is of the answered frame (awaited).
+                oldest = next((s for s in self._frames if abs(s - self.floor) > self.slop_ns),
+                              next(iter(self._frames)))
                 del self._frames[oldest]
         return frame
 

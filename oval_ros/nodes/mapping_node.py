@@ -1,7 +1,8 @@
 """``mapping`` node: depth + camera_info + camera pose -> map, explored area, frontiers.
 
-Inputs are matched by exact stamp (a frame and the pose it was taken from). Outputs carry
-the stamp of the newest integrated frame, so a consumer knows which frame a map reflects.
+Inputs are matched to the depth frame by nearest stamp within ``sync_slop`` (the pose is
+the one it was taken from). Outputs carry the depth stamp of the newest integrated frame,
+so a consumer knows which frame a map reflects.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from oval_ros.nodes.common import (
     run_node,
 )
 from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.stamp_params import declare_stamp_guard
+from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -100,7 +101,8 @@ class MappingNode(Node):
         self.drops = DropCounter(self)
         self._sync = StampGuard(
             StampSynchronizer(("depth", "info", "pose"),
-                              on_discard=lambda why: self.drops.drop("unmatched_stamp", why)),
+                              on_discard=lambda why: self.drops.drop("unmatched_stamp", why),
+                              pivot="depth", slop=declare_sync_slop(self)),
             declare_stamp_guard(self), on_refuse=lambda why: self.drops.drop("future_stamp", why),
             on_restart=self._on_time_restart)
         self._last_pose: tuple[int, np.ndarray] | None = None
@@ -137,9 +139,8 @@ class MappingNode(Node):
 
     # -- input ------------------------------------------------------------------------
     def _on_input(self, stream: str, msg: Image | CameraInfo | PoseStamped) -> None:
-        frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
-                               self.get_clock().now().nanoseconds)
-        if frame is not None:
+        for frame in self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
+                                    self.get_clock().now().nanoseconds):
             self._integrate(frame["depth"], frame["info"], frame["pose"])
 
     def _on_time_restart(self, message: str) -> None:

@@ -1,8 +1,11 @@
 """``memory`` node: the open-semantic object memory as a ROS service provider.
 
-Detections + colour + depth + camera_info + camera pose with one stamp form a frame; each
-frame's detections are inserted or merged, committed to SQLite, and the whole memory is
-published (latched) with that frame's stamp, so a consumer knows which frame it reflects.
+Colour + camera_info + camera pose matched to a depth image (nearest stamp within
+``sync_slop``) form a frame; recent frames are kept, and each detection set joins the frame
+whose colour stamp it carries, however late it comes (up to ``max_detection_delay``,
+:mod:`oval_ros.memory.late_join`). Its detections are inserted or merged, committed to
+SQLite, and the whole memory is published (latched) with that frame's depth stamp, the
+frame's identity, so a consumer knows which frame it reflects.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from oval_ros.memory.descriptors import DescriptorConfig
 from oval_ros.memory.entry import EntryConfig, EvidenceConfig
 from oval_ros.memory.features import FeatureConfig
 from oval_ros.memory.feed import MemoryUpdate
+from oval_ros.memory.late_join import DETECTIONS, FRAME, DetectionJoiner
 from oval_ros.memory.matching import AssociationConfig, AssociationMode, MatchConfig
 from oval_ros.memory.preprocess import LabelConfig
 from oval_ros.memory.store import MemoryConfig, MemoryStore
@@ -45,7 +49,7 @@ from oval_ros.nodes.common import (
 )
 from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.nodes.shared_params import declare_shared_rule
-from oval_ros.nodes.stamp_params import declare_stamp_guard
+from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     MAX_COORDINATE,
     ConversionError,
@@ -61,7 +65,7 @@ from oval_ros.ros_convert import (
 from oval_ros.stamp_guard import StampGuard
 from oval_ros.sync import StampSynchronizer
 
-STREAMS = ("detections", "rgb", "depth", "info", "pose")
+STREAMS = ("depth", "rgb", "info", "pose")  # a frame; the depth image is its identity
 # More synonyms in one request are refused (bounded work per query or rejection).
 MAX_REQUEST_SYNONYMS = 64
 # Longer scene keys in memory/save and memory/load are refused (keys name scene groups).
@@ -163,10 +167,24 @@ class MemoryNode(Node):
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
             "runs) instead of best effort (REP 2003)", read_only=True))
         self.drops = DropCounter(self)
+        guard, slop = declare_stamp_guard(self), declare_sync_slop(self)
         self._sync = StampGuard(
             StampSynchronizer(
-                STREAMS, on_discard=lambda why: self.drops.drop("unmatched_stamp", why)),
-            declare_stamp_guard(self), on_refuse=lambda why: self.drops.drop("future_stamp", why),
+                STREAMS, on_discard=lambda why: self.drops.drop("unmatched_stamp", why),
+                pivot="depth", slop=slop),
+            guard, on_refuse=lambda why: self.drops.drop("future_stamp", why),
+            on_restart=lambda message: self.get_logger().warn(message, throttle_duration_sec=5.0))
+        # Guarded too: a detection set stamped far ahead must not hold frames back, and one
+        # of a source's old time is dropped after a restart.
+        self._joiner = StampGuard(
+            DetectionJoiner(
+                slop, declare(self, "max_detection_delay", 3.0, "detections are joined to "
+                              "their frame when they come at most this long after it (stamp "
+                              "time, s)", 0.01, 60.0, read_only=True),
+                declare(self, "max_buffered_frames", 100, "recent frames kept for late "
+                        "detections (each holds its images)", 1, 10000, read_only=True),
+                on_discard=lambda why: self.drops.drop("unjoined_detections", why)),
+            guard, on_refuse=lambda why: self.drops.drop("future_stamp", why),
             on_restart=lambda message: self.get_logger().warn(message, throttle_duration_sec=5.0))
         # Stamp of the newest processed frame; zero until the first one (nothing seen yet).
         self._last_stamp = Time()
@@ -235,11 +253,33 @@ class MemoryNode(Node):
     # -- frames -----------------------------------------------------------------------
     def _collector(self, stream: str) -> Any:
         def collect(msg: Any) -> None:
-            frame = self._sync.add(stream, stamp_to_ns(msg.header.stamp), msg,
-                                   self.get_clock().now().nanoseconds)
-            if frame is not None:
-                self._on_frame(frame)
+            stamp, clock = stamp_to_ns(msg.header.stamp), self.get_clock().now().nanoseconds
+            if stream == DETECTIONS:
+                joined = self._joiner.add(DETECTIONS, stamp, msg, clock)
+            else:
+                restarts = self._sync.restarts
+                frames = self._sync.add(stream, stamp, msg, clock)
+                if self._sync.restarts != restarts:
+                    self._forget_old_time(stamp)
+                joined = []
+                for frame in frames:
+                    joined += self._joiner.add(FRAME, stamp_to_ns(frame["rgb"].header.stamp),
+                                               frame, clock)
+            for pair in joined:
+                self._on_frame({**pair[FRAME], DETECTIONS: pair[DETECTIONS]})
         return collect
+
+    def _forget_old_time(self, stamp_ns: int) -> None:
+        """The frames' time went back to ``stamp_ns``: what the joiner holds of the old time
+        can never join a new frame. A detection set of the new time may have come first
+        (another topic) and reset the joiner already: it stays."""
+        newest = self._joiner.sync.newest_seen
+        if newest is not None and newest > stamp_ns + self._joiner.config.max_backwards * 1e9:
+            self._joiner.reset()
+
+    def _reset_frames(self) -> None:
+        self._sync.reset()
+        self._joiner.reset()
 
     def _on_frame(self, frame: dict[str, Any]) -> None:
         try:
@@ -257,7 +297,7 @@ class MemoryNode(Node):
                             "map origin")
             return
         before = sum(self.store.dropped.values())
-        stamp = frame["detections"].header.stamp
+        stamp = frame["depth"].header.stamp  # the frame's identity, as map and pose carry
         try:
             self.store.insert_detections(rgb, depth, intrinsics, t_map_optical, detections,
                                          stamp_to_ns(stamp) * 1e-9)
@@ -435,12 +475,12 @@ class MemoryNode(Node):
                 self.store.load_scene(previous)
             except Exception as again:  # same file, same possible damage
                 why += f"; scene {previous!r} could not be reloaded either ({again})"
-            self._sync.reset()
+            self._reset_frames()
             self._publish()
             return self._refuse_store("load", why, response)
         response.success = True
         response.message = f"loaded scene {key!r}: {response.entry_count} entries"
-        self._sync.reset()
+        self._reset_frames()
         self._publish()
         return response
 

@@ -91,7 +91,7 @@ from oval_ros.nodes.common import (
 )
 from oval_ros.nodes.robot_params import declare_robot
 from oval_ros.nodes.shared_params import declare_shared_rule
-from oval_ros.nodes.stamp_params import declare_max_future
+from oval_ros.nodes.stamp_params import declare_max_future, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -228,7 +228,8 @@ class NavigationNode(Node):
         self._reporter = _Reporter(self, self.drops)
         self.feed = MemoryFeed()
         self.frames = FrameSync(self._reporter,
-                                max_future_ns=round(self._max_future * 1e9), robot=self._robot)
+                                max_future_ns=round(self._max_future * 1e9), robot=self._robot,
+                                slop_ns=round(self._sync_slop * 1e9))
         self.view = MirrorWorldView(self._map_config, self._request_rejection,
                                     self._query_config, self._evidence)
         self.lifelong = LifelongState()
@@ -300,6 +301,7 @@ class NavigationNode(Node):
                                  "reliably (reproducible runs) instead of best effort",
                                  read_only=True)
         self._max_future = declare_max_future(d)
+        self._sync_slop = declare_sync_slop(d)
         self._map_frame = declare(d, "map_frame", "map", "frame of map and poses",
                                   read_only=True)
         resolution = declare(d, "map_resolution", 0.05, "the mapping node's cell size (m); "

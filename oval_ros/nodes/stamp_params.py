@@ -32,3 +32,19 @@ def declare_max_future(node: Node) -> float:
     return float(declare(node, "max_future_stamp", DEFAULTS.max_future,
                          "inputs stamped further ahead of the node's clock are refused (s)",
                          0.001, 3600.0, read_only=True))
+
+
+# Covers the 10-30 ms that a real camera's colour and depth stamps differ by, below one
+# period of a 30 Hz camera (33 ms); the simulator's streams share stamps, so any slop
+# gives its exact sets (its frames are 0.2 s or more apart).
+DEFAULT_SYNC_SLOP = 0.03
+
+
+def declare_sync_slop(node: Node) -> float:
+    """Declare ``sync_slop`` (s, read-only: the synchroniser is built once with it): how far
+    another stream's stamp may lie from the depth frame's to be matched to it (nearest
+    wins; 0 = identical stamps). See :mod:`oval_ros.sync`."""
+    return float(declare(node, "sync_slop", DEFAULT_SYNC_SLOP,
+                         "colour, detections, camera_info and pose are matched to the depth "
+                         "frame with the nearest stamp at most this far (s; 0 = identical)",
+                         0.0, 1.0, read_only=True))
