@@ -168,9 +168,10 @@ def test_yaml_files_hold_no_copy() -> None:
             old = set(params) & {*OLD_NAMES, *SHARED}
             assert not old, (path.name, key, old)
             robot = {p for p in params if p.startswith("robot.")}
-            # The robot is set once, for every node, and only where it is not the default.
+            # A robot is set once for every node, in the /**: section of a robot's profile
+            # (a file with per-node sections too), never in a node's own defaults file.
             if robot:
-                assert (path.name, key) == ("real_robot.yaml", "/**"), (path.name, key)
+                assert key == "/**" and len(sections) > 1, (path.name, key)
 
 
 def test_the_real_robot_is_described_once() -> None:
