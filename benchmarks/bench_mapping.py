@@ -28,9 +28,9 @@ from oval_ros.geometry import (
     transform_points,
 )
 from oval_ros.mapping.frontiers import extract_frontiers
-from oval_ros.mapping.obstacle_map import ObstacleMap
+from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.planner import plan_path
-from oval_ros.mapping.synthetic import Wall, box_room, render_depth
+from oval_ros.mapping.synthetic import Wall, box_room, render_depth, wall_cells
 from oval_ros.robot import DEFAULT_ROBOT
 
 
@@ -99,12 +99,29 @@ def median_ms(fn, items) -> float:  # type: ignore[no-untyped-def]
     return 1e3 * float(np.median(ts))
 
 
+def obstacle_precision(m: ObstacleMap, walls: list[Wall]) -> tuple[float, float, int]:
+    """Share of the map's obstacle cells that a wall's footprint passes through (exactly,
+    and within one cell), and the number of obstacle cells."""
+    truth = wall_cells(walls, m.resolution, m.grid.anchor)
+    rows, cols = np.nonzero(m.obstacle)
+    cells = m.grid.index_to_cell(rows, cols).tolist()
+    exact = sum((ix, iy) in truth for ix, iy in cells)
+    near = sum(any((ix + a, iy + b) in truth for a in (-1, 0, 1) for b in (-1, 0, 1))
+               for ix, iy in cells)
+    n = max(len(cells), 1)
+    return exact / n, near / n, len(cells)
+
+
 def bench_resolution(w: int, h: int, walls: list[Wall]) -> None:
     """Print per-frame figures of both maps at one image size."""
     k = CameraIntrinsics.from_hfov(w, h, DEFAULT_ROBOT.sensor.hfov)
     fr = frames(k, walls, 120)
-    m = ObstacleMap()
-    t_map = median_ms(lambda f: m.integrate(f[0], k, f[1]), fr)
+    for stride in (1, 2):  # 2 is the default; 1 uses every pixel
+        m = ObstacleMap(ObstacleMapConfig(pixel_stride=stride))
+        t_map = median_ms(lambda f, m=m: m.integrate(f[0], k, f[1]), fr)
+        exact, near, n_cells = obstacle_precision(m, walls)
+        print(f"{w}x{h} stride {stride}: ours map {t_map:.2f} ms; obstacle precision "
+              f"{exact:.4f} exact cell, {near:.4f} within one cell ({n_cells} cells)")
     robot = (float(fr[-1][1][0, 3]), float(fr[-1][1][1, 3]))
 
     def frontiers_fresh(_: int) -> None:
@@ -117,7 +134,7 @@ def bench_resolution(w: int, h: int, walls: list[Wall]) -> None:
     t_plan = median_ms(lambda _: plan_path(m, (-8.0, -8.0), goal), range(5))
     v = VlfmObstacleMap()
     t_vlfm = median_ms(lambda f: v.integrate(f[0], k, f[1]), fr)
-    print(f"{w}x{h}: ours map {t_map:.2f} ms + frontiers {t_front:.2f} ms "
+    print(f"{w}x{h} stride 2: frontiers {t_front:.2f} ms "
           f"({len(fronts)} frontiers); plan across the explored flat {t_plan:.1f} ms "
           f"(grid {m.grid.shape}); VLFM-style map {t_vlfm:.2f} ms")
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,9 +123,26 @@ def backproject_depth(
     Pixels that are NaN, inf, or outside [min_range, max_range] are dropped; ``stride``
     subsamples rows and columns for speed.
     """
-    d = depth[::stride, ::stride].astype(np.float64)
-    rows, cols = np.nonzero(np.isfinite(d) & (d >= min_range) & (d <= max_range))
-    z = d[rows, cols]
-    return backproject_pixels(
-        (cols * stride).astype(np.float64), (rows * stride).astype(np.float64), z, intrinsics
-    )
+    d = depth[::stride, ::stride]
+    # float64 bounds: a float32 image is compared exactly, without a float64 copy of it.
+    keep = (d >= np.float64(min_range)) & (d <= np.float64(max_range))  # NaN, inf fail
+    ray_x, ray_y = ray_table(intrinsics, stride)
+    z = d[keep].astype(np.float64)
+    return np.stack([ray_x[keep] * z, ray_y[keep] * z, z], axis=-1)
+
+
+@lru_cache(maxsize=8)
+def ray_table(intrinsics: CameraIntrinsics, stride: int = 1) -> tuple[FloatArray, FloatArray]:
+    """Per-pixel (x / z, y / z) of the optical-frame rays of every ``stride``-th row and
+    column: a point at planar depth z is (x/z * z, y/z * z, z). Cached per intrinsics and
+    stride (read-only arrays), so a frame pays for multiplications only."""
+    if stride < 1:
+        raise ValueError(f"stride must be >= 1, got {stride}")
+    u = np.arange(0, intrinsics.width, stride, dtype=np.float64)
+    v = np.arange(0, intrinsics.height, stride, dtype=np.float64)
+    ray_x = np.broadcast_to((u - intrinsics.cx) / intrinsics.fx, (v.size, u.size)).copy()
+    ray_y = np.broadcast_to(((v - intrinsics.cy) / intrinsics.fy)[:, None],
+                            (v.size, u.size)).copy()
+    ray_x.flags.writeable = False
+    ray_y.flags.writeable = False
+    return ray_x, ray_y

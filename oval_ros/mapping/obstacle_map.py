@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from oval_ros.geometry import CameraIntrinsics, backproject_pixels, transform_points
+from oval_ros.geometry import CameraIntrinsics, ray_table
 from oval_ros.mapping.grid import FloatArray, GrowingGrid, IntArray
 from oval_ros.robot import DEFAULT_ROBOT
 
@@ -157,56 +157,93 @@ class ObstacleMap:
         _validate_frame(depth, intrinsics, t_map_optical, floor_z)
         cfg = self.config
         t = np.asarray(t_map_optical, dtype=np.float64)
-        s = cfg.pixel_stride
-        d = depth[::s, ::s].astype(np.float64)
-        rows, cols = np.mgrid[0 : d.shape[0], 0 : d.shape[1]]
-        with np.errstate(invalid="ignore"):
-            ret = np.isfinite(d) & (d >= cfg.min_depth) & (d <= cfg.max_depth)
-            # No return, or beyond range: the ray saw nothing up to max_depth.
-            far = np.isposinf(d) | (np.isfinite(d) & (d > cfg.max_depth))
-        z = np.where(ret, d, cfg.max_depth)
-        use = ret | far
-        pts = transform_points(
-            t, backproject_pixels(cols[use] * s, rows[use] * s, z[use], intrinsics)
-        )
-        is_ret = ret[use]
-        height = pts[:, 2] - floor_z
-        cam = t[:3, 3]
-        is_hit = is_ret & (height >= cfg.obstacle_min_height) & (
-            height <= cfg.obstacle_max_height
-        )
-        is_floor = is_ret & (np.abs(height) <= cfg.floor_tolerance)
-
-        seen_xy = np.vstack([cam[None, :2], pts[:, :2]])
-        self.grid.ensure_points(seen_xy)
-        flat = self._flat(self.grid.world_to_cell(pts[:, :2]))  # all inside after ensure
-        self._update_obstacles(flat[is_hit], flat[is_floor])
-        self._raycast(cam[:2], pts[:, :2], s / intrinsics.fx)
-        self.explored.reshape(-1)[flat[is_hit | is_floor]] = True
-        lo = np.array([seen_xy[:, 0].min(), seen_xy[:, 1].min()])
-        hi = np.array([seen_xy[:, 0].max(), seen_xy[:, 1].max()])
-        self._absorb_specks(lo, hi)
+        res = self.resolution
+        d = depth[::cfg.pixel_stride, ::cfg.pixel_stride]
+        # float64 bounds compare a float32 image exactly without a float64 copy of it;
+        # NaN and -inf fail both tests, +inf (no return) is far.
+        d_min, d_max = np.float64(cfg.min_depth), np.float64(cfg.max_depth)
+        ret = ((d >= d_min) & (d <= d_max)).ravel()
+        # Ray ends: the return, max_depth along a ray that saw nothing that far, and the
+        # camera itself (z = 0) for pixels that tell nothing: it is in the view anyway.
+        z = np.where(ret, d.ravel(), np.where(d.ravel() > d_max, d_max, np.float64(0.0)))
+        ray_x, ray_y = ray_table(intrinsics, cfg.pixel_stride)
+        ray_x, ray_y = ray_x.ravel(), ray_y.ravel()
+        r = t[:3, :3]
+        ax, ay = self.grid.anchor
+        # Map-frame ray directions per unit of z, in cells for x and y, metres for z.
+        dir_x = (r[0, 0] / res) * ray_x + (r[0, 1] / res) * ray_y + r[0, 2] / res
+        dir_y = (r[1, 0] / res) * ray_x + (r[1, 1] / res) * ray_y + r[1, 2] / res
+        cam = ((t[0, 3] - ax) / res, (t[1, 3] - ay) / res)  # camera, cell units
+        gx = z * dir_x
+        gx += cam[0]
+        gy = z * dir_y
+        gy += cam[1]
+        height = z * ((r[2, 0] * ray_x + r[2, 1] * ray_y) + r[2, 2])
+        height += t[2, 3] - floor_z
+        is_hit = (height >= cfg.obstacle_min_height) & (height <= cfg.obstacle_max_height)
+        is_hit &= ret
+        is_floor = np.abs(height) <= cfg.floor_tolerance
+        is_floor &= ret
+        lo = (min(float(gx.min()), cam[0]), min(float(gy.min()), cam[1]))
+        hi = (max(float(gx.max()), cam[0]), max(float(gy.max()), cam[1]))
+        c_lo, r_lo = math.floor(lo[0]), math.floor(lo[1])
+        c_hi, r_hi = math.floor(hi[0]), math.floor(hi[1])
+        self.grid.ensure((c_lo, r_lo), (c_hi, r_hi))
+        ox, oy = self.grid.offset
+        win = (slice(r_lo - oy, r_hi - oy + 1), slice(c_lo - ox, c_hi - ox + 1))
+        hit, floor_n = self._count_cells(gx, gy, (c_lo, r_lo), (c_hi, r_hi), is_hit, is_floor)
+        self._update_obstacles(win, hit, floor_n)
+        self._raycast(cam, z, dir_x, dir_y, cfg.pixel_stride / intrinsics.fx)
+        self.explored[win] |= hit | (floor_n > 0)
+        pad = 0.5 / res  # specks are looked for half a metre around the view
+        self._absorb_specks((math.floor(lo[0] - pad), math.floor(lo[1] - pad)),
+                            (math.floor(hi[0] + pad), math.floor(hi[1] + pad)))
         self.version += 1
 
-    def _update_obstacles(self, hit_flat: IntArray, floor_flat: IntArray) -> None:
+    @staticmethod
+    def _count_cells(
+        gx: FloatArray, gy: FloatArray, lo: tuple[int, int], hi: tuple[int, int],
+        is_hit: BoolArray, is_floor: BoolArray,
+    ) -> tuple[BoolArray, NDArray[np.int64]]:
+        """Per cell of the window [lo, hi] (global cells): any obstacle hit, and the number
+        of floor returns, of the ray ends at cell coordinates (gx, gy).
+
+        One bincount over (cell, class) codes: the window is bounded by the depth range,
+        so this costs the same in a small map and a building's.
+        """
+        w = hi[0] - lo[0] + 1
+        n = (hi[1] - lo[1] + 1) * w
+        code = np.floor(gy)
+        code -= lo[1]
+        code *= 4 * w
+        col = np.floor(gx)
+        col -= lo[0]
+        col *= 4
+        code += col
+        code += is_hit
+        code += 2 * is_floor.view(np.uint8)
+        counts = np.bincount(code.astype(np.intp), minlength=4 * n).reshape(-1, w, 4)
+        return counts[..., 1] + counts[..., 3] > 0, counts[..., 2] + counts[..., 3]
+
+    def _update_obstacles(
+        self, win: tuple[slice, slice], hit: BoolArray, floor_n: NDArray[np.int64]
+    ) -> None:
         """New hits become obstacles; remembered obstacles need many floor returns to clear.
 
-        Arguments are flat indices into the layers.
+        ``hit`` and ``floor_n`` cover the layers' window ``win``.
         """
-        obstacle = self.obstacle.reshape(-1)
-        free_hits = self.grid.layers["free_hits"].reshape(-1)
-        floor_cells, counts = np.unique(floor_flat, return_counts=True)
-        hit_now = np.zeros(obstacle.size, dtype=bool)
-        hit_now[hit_flat] = True
-        sel = obstacle[floor_cells] & ~hit_now[floor_cells]
-        cells, n = floor_cells[sel], counts[sel]
-        acc = np.minimum(free_hits[cells].astype(np.int64) + n, np.iinfo(np.uint16).max)
-        free_hits[cells] = acc.astype(np.uint16)
-        cleared = cells[acc >= self.config.clear_free_hits]
+        obstacle = self.obstacle[win]
+        free_hits = self.grid.layers["free_hits"][win]
+        sel = obstacle & ~hit & (floor_n > 0)
+        acc = np.minimum(free_hits[sel].astype(np.int64) + floor_n[sel],
+                         np.iinfo(np.uint16).max)
+        free_hits[sel] = acc.astype(np.uint16)
+        cleared = np.zeros_like(sel)
+        cleared[sel] = acc >= self.config.clear_free_hits
         obstacle[cleared] = False
         free_hits[cleared] = 0
-        obstacle[hit_flat] = True
-        free_hits[hit_flat] = 0
+        obstacle[hit] = True
+        free_hits[hit] = 0
 
     def _flat(self, cells: IntArray) -> IntArray:
         """Flat array indices of cells, dropping any outside the storage."""
@@ -214,29 +251,41 @@ class ObstacleMap:
         r, c = self.grid.cell_to_index(cells[keep])
         return r * self.grid.shape[1] + c
 
-    def _raycast(self, cam_xy: FloatArray, end_xy: FloatArray, bin_width: float) -> None:
+    def _raycast(
+        self, cam: tuple[float, float], z: FloatArray, dir_x: FloatArray, dir_y: FloatArray,
+        bin_width: float,
+    ) -> None:
         """Explored area: per azimuth bin, free from the camera up to the farthest ray end,
-        stopping at the first obstacle cell (a 2-D ray cast against the obstacle layer)."""
-        if end_xy.shape[0] == 0:
+        stopping at the first obstacle cell (a 2-D ray cast against the obstacle layer).
+
+        Ray ends are camera + z * (dir_x, dir_y) in cells; z = 0 ends add nothing.
+        """
+        if z.size == 0:
             return
-        rel_x, rel_y = end_xy[:, 0] - cam_xy[0], end_xy[:, 1] - cam_xy[1]
-        dist = np.hypot(rel_x, rel_y)
+        res = self.resolution
         n_bins = math.ceil(2.0 * math.pi / bin_width)
-        b = ((np.arctan2(rel_y, rel_x) + math.pi) * (n_bins / (2.0 * math.pi))).astype(np.int64)
+        # The azimuth of a ray end does not depend on its depth: that of its direction.
+        b = np.arctan2(dir_y, dir_x)
+        b += math.pi
+        b *= n_bins / (2.0 * math.pi)
+        dist = dir_x * dir_x
+        dist += dir_y * dir_y
+        np.sqrt(dist, out=dist)  # np.hypot is ~3x slower
+        dist *= z
+        dist *= res
         ranges = np.zeros(n_bins + 1)
-        np.maximum.at(ranges, b, dist)
+        np.maximum.at(ranges, b.astype(np.intp), dist)
         ranges[0] = max(ranges[0], ranges[n_bins])  # atan2 = +pi wraps onto bin 0
         active = np.nonzero(ranges[:n_bins] > 0.0)[0]
         if active.size == 0:
             return
         theta = (active + 0.5) * (2.0 * math.pi / n_bins) - math.pi
-        res = self.resolution
         step = 0.5 * res
         s = (np.arange(math.ceil(ranges[active].max() / step)) + 0.5) * step
-        ax, ay = self.grid.anchor
         ox, oy = self.grid.offset
-        cols = np.floor((cam_xy[0] - ax + np.cos(theta)[:, None] * s) / res).astype(np.int64)
-        rows = np.floor((cam_xy[1] - ay + np.sin(theta)[:, None] * s) / res).astype(np.int64)
+        s_cells = s / res
+        cols = np.floor(cam[0] + np.cos(theta)[:, None] * s_cells).astype(np.intp)
+        rows = np.floor(cam[1] + np.sin(theta)[:, None] * s_cells).astype(np.intp)
         cols -= ox
         rows -= oy
         h, w = self.grid.shape
@@ -253,14 +302,14 @@ class ObstacleMap:
         )
         self.explored[rows[seen], cols[seen]] = True
 
-    def _absorb_specks(self, lo_xy: FloatArray, hi_xy: FloatArray) -> None:
-        """Fill small unexplored holes fully enclosed by explored cells near this view."""
+    def _absorb_specks(self, lo_cell: tuple[int, int], hi_cell: tuple[int, int]) -> None:
+        """Fill small unexplored holes fully enclosed by explored cells in the inclusive
+        global cell box [lo_cell, hi_cell] (clipped to the storage) near this view."""
         max_cells = self.config.speck_max_area / (self.resolution**2)
         if max_cells < 1:
             return
-        lo = self.grid.world_to_cell(lo_xy - 0.5)
-        hi = self.grid.world_to_cell(hi_xy + 0.5)
-        (r0_a, c0_a), (r1_a, c1_a) = self.grid.cell_to_index(lo), self.grid.cell_to_index(hi)
+        (r0_a, c0_a), (r1_a, c1_a) = (self.grid.cell_to_index(lo_cell),
+                                      self.grid.cell_to_index(hi_cell))
         h, w = self.grid.shape
         r0, c0 = max(int(r0_a), 0), max(int(c0_a), 0)
         r1, c1 = min(int(r1_a) + 1, h), min(int(c1_a) + 1, w)
