@@ -39,7 +39,7 @@ import oval_ros
 from oval_ros.benchmark.episode import BenchSystem, RunSettings
 from oval_ros.benchmark.methods import method_config
 from oval_ros.benchmark.records import TIMED_MODULES
-from oval_ros.mission.cli import DEFAULT_GOALS, node_parameters
+from oval_ros.mission.cli import DEFAULT_GOALS, mission_graph
 from oval_ros.mission.graph import NodeGraph, ros_environment
 from sim_bridge.labeller import evaluation_category_of
 from sim_bridge.session import default_start
@@ -323,7 +323,7 @@ def run_ros(args: argparse.Namespace, work: Path, say: Callable[[str], None]) ->
     # Imported after the environment is set: rclpy reads it at initialisation.
     from oval_ros.mission.client import GoalRecord, MissionClient, MissionError
 
-    graph = NodeGraph(env, work / "logs", node_parameters(args, work))
+    graph = NodeGraph(env, work / "logs", mission_graph(args, work))
     client: MissionClient | None = None
     probe: Probe | None = None
     run = RosRun([], {}, [], 0.0, {})
@@ -575,6 +575,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--keep", action="store_true",
                    help="keep the nodes' logs and database (else removed after a good run)")
     args = p.parse_args(argv)
+    args.rehearsal = False  # the stepped graph: the one the in-process harness mirrors
     goals = args.goals or (",".join(DEFAULT_GOALS.split(",")[:QUICK_GOALS]) if args.quick
                            else DEFAULT_GOALS)
     args.goal_list = [g.strip() for g in goals.split(",") if g.strip()]

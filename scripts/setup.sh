@@ -48,7 +48,7 @@ fi
 
 # 3. This package, non-editable. pip ignores setup.cfg's install_scripts, so the console
 #    scripts are also linked where `ros2 run oval_ros <exe>` looks: <prefix>/lib/oval_ros/.
-pkg_hash=$(hash_of setup.py setup.cfg package.xml $(find oval_ros sim_bridge config resource \
+pkg_hash=$(hash_of setup.py setup.cfg package.xml $(find oval_ros sim_bridge config launch resource \
   -type f -not -name '*.pyc' | sort) <(echo "$if_hash"))
 if ! stage_done package "$pkg_hash"; then
   echo "setup: installing oval_ros"

@@ -21,6 +21,13 @@ from numpy.typing import NDArray
 
 from oval_ros.benchmark.memory_quality import EntryView, memory_quality
 from oval_ros.mission.graph import NodeGraph, ros_environment
+from oval_ros.mission.graphs import (
+    NodeSpec,
+    ParameterValue,
+    rehearsal_graph,
+    simulated_graph,
+    with_parameters,
+)
 from sim_bridge.labeller import evaluation_category_of
 from sim_bridge.world import World
 from sim_bridge.world_generator import generate_world
@@ -36,8 +43,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """Command-line options."""
     p = argparse.ArgumentParser(
         prog="oval_mission",
-        description="Run sim_bridge, auto_labeller, mapping, memory and navigation as "
-        "processes, ask for open-vocabulary goals one after another (one lifelong episode "
+        description="Run the node graph as processes (sim_bridge, auto_labeller, mapping, "
+        "memory and navigation; with --rehearsal the real robot's graph on the simulated "
+        "base), ask for open-vocabulary goals one after another (one lifelong episode "
         "group), and report outcome, steps, path length and SPL per goal.")
     p.add_argument("--world-seed", type=int, default=4, help="generated world (default 4)")
     p.add_argument("--floor", type=int, default=0, help="floor of the world (default 0)")
@@ -59,7 +67,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    "topic that appears later) into a rosbag2 bag with MCAP storage at PATH "
                    "(default <out>/bag; must not exist), by a recorder process of its own; "
                    "read it with `ros2 bag info/play`, Foxglove or the rosbags library")
+    p.add_argument("--rehearsal", action="store_true",
+                   help="the real robot's graph in simulation: the simulator as a "
+                   "velocity-driven base publishing only what drivers publish, detections "
+                   "from the detector node through a stand-in model server, the camera pose "
+                   "from odometry, actions driven by base_controller")
+    p.add_argument("--detector-latency", type=float, default=0.2,
+                   help="--rehearsal: seconds the stand-in model server takes per image "
+                   "(default 0.2)")
     args = p.parse_args(argv)
+    if not 0.0 <= args.detector_latency <= 30.0:
+        p.error("--detector-latency must be within 0..30 s")
     args.goal_list = [g.strip() for g in args.goals.split(",") if g.strip()]
     if not args.goal_list:
         p.error("--goals: give at least one goal")
@@ -72,24 +90,22 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def node_parameters(args: argparse.Namespace, out: Path) -> dict[str, list[str]]:
-    """Per-node parameter overrides: one world, reliable sensors (reproducible), one seed;
-    the robot's nodes on the simulator's /clock, so that their stamp checks compare frames
-    with the time the frames were taken in."""
-    reliable, sim_time = "reliable_sensors:=true", "use_sim_time:=true"
-    return {
-        # No frame before the mission's own reset: frame stamps (and with them the
-        # labeller's per-frame noise) then match an in-process run of the same seed.
-        "sim_bridge": [f"world_seed:={args.world_seed}", f"floor:={args.floor}",
-                       f"width:={args.width}", f"height:={args.height}",
-                       "load_on_start:=false"],
-        "auto_labeller": [f"seed:={args.seed}", reliable, sim_time],
-        "mapping": [reliable, sim_time],
-        "memory": [reliable, sim_time, f"db_path:={out / 'memory.sqlite'}",
-                   f"scene_key:=world{args.world_seed}-floor{args.floor}"],
-        "navigation": [reliable, sim_time, f"seed:={args.seed}",
-                       f"max_steps:={args.max_steps}"],
+def mission_graph(args: argparse.Namespace, out: Path) -> list[NodeSpec]:
+    """The graph the mission starts: the stepped simulator's (default) or, with
+    ``--rehearsal``, the real robot's graph on the simulated base. Per run: one world, one
+    seed, the memory database in the report folder, and no frame before the mission's own
+    reset (frame stamps, and with them the labeller's per-frame noise, then match an
+    in-process run of the same seed)."""
+    world = {"world_seed": args.world_seed, "floor": args.floor, "width": args.width,
+             "height": args.height, "load_on_start": False}
+    graph = (rehearsal_graph(args.seed, args.max_steps, args.detector_latency)
+             if args.rehearsal else simulated_graph(args.seed, args.max_steps))
+    per_node: dict[str, dict[str, ParameterValue]] = {
+        "sim_bridge": world,
+        "memory": {"db_path": str(out / "memory.sqlite"),
+                   "scene_key": f"world{args.world_seed}-floor{args.floor}"},
     }
+    return [with_parameters(spec, **per_node.get(spec.name, {})) for spec in graph]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     from oval_ros.mission.report import write_report
 
     world = generate_world(args.world_seed)
-    graph = NodeGraph(env, out / "logs", node_parameters(args, out))
+    graph = NodeGraph(env, out / "logs", mission_graph(args, out))
     log_lines: list[str] = []
 
     def say(line: str) -> None:
@@ -130,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
             recorder.start()  # before the nodes: it sees every topic from its first message
             say(f"recording every topic to {bag}")
         graph.start()
-        client = MissionClient()
+        client = MissionClient(rehearsal=args.rehearsal)
         client.wait_ready(120.0)
         if recorder is not None:
             wait_recorder(client, recorder, out)

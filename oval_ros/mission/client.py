@@ -81,7 +81,11 @@ class GoalRecord:
 class MissionClient:
     """An rclpy node on a private context, spun by the mission itself."""
 
-    def __init__(self) -> None:
+    def __init__(self, rehearsal: bool = False) -> None:
+        """``rehearsal``: the graph of :func:`oval_ros.mission.graphs.rehearsal_graph`, whose
+        simulator keeps its ground truth under ``evaluation/`` and whose streams have other
+        readers."""
+        self.stream_readers = self.REHEARSAL_READERS if rehearsal else self.STREAM_READERS
         self.context = Context()
         # Ctrl-C stays Python's KeyboardInterrupt, which the mission turns into a clean stop:
         # rclpy's own handler lost a SIGINT that arrived while this client was starting.
@@ -110,7 +114,9 @@ class MissionClient:
         # Evaluator: how much of each instance the camera showed (seen objects).
         self.max_pixels: NDArray[np.int64] = np.zeros(0, np.int64)
         self.frame_pixels = 0
-        n.create_subscription(Image, "camera/segmentation/image_raw", self._on_segmentation,
+        segmentation = ("evaluation/segmentation/image_raw" if rehearsal
+                        else "camera/segmentation/image_raw")
+        n.create_subscription(Image, segmentation, self._on_segmentation,
                               qos.SENSOR_SUB_RELIABLE)
         self.reset = n.create_client(SimReset, "sim/reset")
         self.evaluate = n.create_client(EvaluateStop, "evaluation/evaluate_stop")
@@ -186,13 +192,21 @@ class MissionClient:
         "camera/pose": 3,  # mapping, memory, navigation
         "detections": 2,  # memory, navigation
     }
+    REHEARSAL_READERS: ClassVar[dict[str, int]] = {
+        "camera/depth/image_raw": 4,  # mapping, memory, base_controller, the model server
+        "camera/color/image_raw": 3,  # memory, detector, the model server
+        "camera/camera_info": 4,  # mapping, memory, navigation, camera_pose
+        "odom": 2,  # base_controller, camera_pose
+        "camera/pose": 3,  # mapping, memory, navigation
+        "detections": 2,  # memory, navigation
+    }
 
     def wait_ready(self, timeout: float) -> None:
         """Every service the mission uses is up and every stream has all its readers."""
         for client in (self.reset, self.evaluate, self.request, self.clear_map,
                        self.clear_memory):
             self.wait(client.service_is_ready, timeout, f"service {client.srv_name}")
-        for topic, readers in self.STREAM_READERS.items():
+        for topic, readers in self.stream_readers.items():
             self.wait(self._has_readers(topic, readers), timeout,
                       f"{readers} subscribers of {topic}")
 

@@ -1,4 +1,4 @@
-"""Start and stop the node graph as separate processes, each with its own log (no ROS)."""
+"""Start and stop a node graph as separate processes, each with its own log (no ROS)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-NODES = ("sim_bridge", "auto_labeller", "mapping", "memory", "navigation")
+from oval_ros.mission.graphs import NodeSpec
 
 
 def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
@@ -40,25 +40,29 @@ def executable(name: str) -> str:
     return found
 
 
+def config_dir() -> Path:
+    """The installed package's ``config/`` folder (``share/oval_ros/config``)."""
+    return Path(sys.prefix) / "share" / "oval_ros" / "config"
+
+
 @dataclass
 class NodeGraph:
-    """The five processes; ``parameters[node]`` holds ``name:=value`` overrides."""
+    """The processes of ``nodes`` (see :mod:`oval_ros.mission.graphs`)."""
 
     env: dict[str, str]
     log_dir: Path
-    parameters: dict[str, list[str]] = field(default_factory=dict)
+    nodes: list[NodeSpec]
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
 
     def start(self) -> None:
-        """Start every node with its parameters; stdout/stderr go to <log_dir>/<node>.log."""
+        """Start every node with its files, parameters and remaps; stdout/stderr go to
+        <log_dir>/<node>.log."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        for name in NODES:
-            cmd = [executable(name), "--ros-args"]
-            for assignment in self.parameters.get(name, []):
-                cmd += ["-p", assignment]
-            log = (self.log_dir / f"{name}.log").open("wb")
-            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                                env=self.env, start_new_session=True)
+        for spec in self.nodes:
+            cmd = [executable(spec.executable), *spec.ros_args(config_dir())]
+            log = (self.log_dir / f"{spec.name}.log").open("wb")
+            self.procs[spec.name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                     env=self.env, start_new_session=True)
 
     def dead(self) -> list[str]:
         """Nodes that have exited."""

@@ -1,0 +1,119 @@
+"""The real robot's graph rehearsed in simulation: none of the simulator's privileges.
+
+The processes of :func:`oval_ros.mission.graphs.rehearsal_graph` (what
+``oval_mission --rehearsal`` and ``launch/oval_rehearsal.launch.py`` start): sim_bridge as a
+velocity-driven base publishing only what drivers publish, detections from the ``detector``
+node through HTTP from the stand-in model server, ``camera/pose`` from ``camera_pose`` on
+odometry, actions driven by ``base_controller``. The cup is reached through the FindObject
+action, and nothing the robot's nodes read comes from ground truth. Also: every key of
+``config/rehearsal.yaml`` is a parameter its node declares.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT, Probe, Processes, executable
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.parameter import parameter_value_to_python
+from test_real_base import GROUP, WORLD_SEED, Goals, evaluate, tail
+
+from oval_ros.mission.client import MissionClient
+from oval_ros.mission.graphs import rehearsal_graph, with_parameters
+
+CONFIG = ROOT / "config"
+MAX_STEPS = 300
+GOAL_TIMEOUT = 600.0  # s: a bound on a hang; max_steps bounds the goal
+# Topics only the simulator's ground truth could fill; in the rehearsal nobody publishes
+# them except the camera-pose node (camera/pose, pose) from odometry.
+PRIVILEGED = ("camera/segmentation/image_raw", "sim/segmentation_classes")
+
+
+def start_rehearsal(processes: Processes, db: Path) -> None:
+    for spec in rehearsal_graph(max_steps=MAX_STEPS):
+        extra = {"sim_bridge": {"world_seed": WORLD_SEED, "width": 160, "height": 120,
+                                "load_on_start": False},
+                 "memory": {"db_path": str(db)}}.get(spec.name, {})
+        spec = with_parameters(spec, **extra)
+        processes.start([executable(spec.executable), *spec.ros_args(CONFIG)], spec.name)
+
+
+@pytest.fixture
+def rehearsal(processes: Processes, tmp_path: Path) -> Iterator[MissionClient]:
+    start_rehearsal(processes, tmp_path / "memory.sqlite")
+    client = MissionClient(rehearsal=True)
+    client.wait_ready(120.0)
+    yield client
+    client.close()
+
+
+def publishers(mission: MissionClient, topic: str) -> set[str]:
+    return {i.node_name for i in mission.node.get_publishers_info_by_topic(f"/{topic}")}
+
+
+def test_the_cup_through_the_action_with_no_privileged_input(
+    rehearsal: MissionClient, processes: Processes
+) -> None:
+    for topic, nodes in (("camera/pose", {"camera_pose"}), ("detections", {"detector"})):
+        # Node names of endpoints are known a little after the endpoints themselves.
+        rehearsal.wait(lambda t=topic, n=nodes: publishers(rehearsal, t) == n, 30.0,
+                       f"{topic} published by {nodes} alone")
+    for topic in PRIVILEGED:
+        assert rehearsal.node.count_publishers(topic) == 0, topic
+    rehearsal.start_group(WORLD_SEED, 0, 120.0)
+    goals = Goals(rehearsal)
+    shortest = evaluate(rehearsal, "cup").geodesic_distance
+    _, result, feedback = goals.run("cup", GROUP, GOAL_TIMEOUT)
+    after = evaluate(rehearsal, "cup")
+    logs = (f"{result.outcome}: {result.message}, {result.steps} steps\n"
+            f"{tail(processes, 'navigation')}\n{tail(processes, 'detector')}")
+    assert result.outcome == "stopped" and result.stopped, logs
+    assert after.within_success_distance, f"the evaluator says: not there. {logs}"
+    assert 0 < result.steps <= MAX_STEPS and feedback, logs
+    assert after.path_length > 0.2, f"the base drove there. {logs}"
+    # The detections the memory integrated came through HTTP from the stand-in model.
+    assert "requests served" in processes.log_text("sim_detection_server"), logs
+    print(f"\ncup: {result.steps} steps, {after.path_length:.2f} m (shortest {shortest:.2f})")
+
+
+def test_rehearsal_config_sets_only_declared_parameters(
+    processes: Processes, probe: Probe, tmp_path: Path
+) -> None:
+    """config/rehearsal.yaml: each node section holds parameters its node declares, and
+    every node of the graph takes the robot section's values."""
+    sections = yaml.safe_load((CONFIG / "rehearsal.yaml").read_text())
+    robot = flatten(sections["/**"]["ros__parameters"])
+    graph = {spec.name for spec in rehearsal_graph()}
+    node_sections = {k.removeprefix("/**/"): v["ros__parameters"]
+                     for k, v in sections.items() if k != "/**"}
+    assert set(node_sections) <= graph
+    for spec in rehearsal_graph():
+        extra = {"db_path": str(tmp_path / "memory.sqlite")} if spec.name == "memory" else {}
+        spec = with_parameters(spec, **extra)
+        processes.start([executable(spec.executable), *spec.ros_args(CONFIG)], spec.name)
+    for name in sorted(graph):
+        shipped = dict(node_sections.get(name, {}))
+        lister = probe.node.create_client(ListParameters, f"/{name}/list_parameters")
+        declared = set(probe.call(lister, ListParameters.Request(), 90.0).result.names)
+        assert set(shipped) <= declared, (name, set(shipped) - declared)
+        # The robot section reaches every node that describes the robot.
+        shipped.update({k: v for k, v in robot.items() if k in declared})
+        getter = probe.node.create_client(GetParameters, f"/{name}/get_parameters")
+        values = probe.call(getter, GetParameters.Request(names=list(shipped))).values
+        for param, value in zip(shipped, values, strict=True):
+            assert parameter_value_to_python(value) == pytest.approx(shipped[param]), (
+                name, param)
+
+
+def flatten(tree: dict[str, object], prefix: str = "") -> dict[str, object]:
+    """Nested YAML parameters -> dotted names."""
+    out: dict[str, object] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
