@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import colorsys
 import csv
 import json
 import math
@@ -45,8 +46,20 @@ TABLE_II = (("no-verification", (NO, YES, YES)), ("no-memory", (YES, NO, YES)),
 TABLE_IV = (("no-footprint", (NO, YES, YES)), ("no-distance", (YES, NO, YES)),
             ("no-semantic", (YES, YES, NO)), ("oval", (YES, YES, YES)))
 TABLE_I = (("vlfm-like", (YES, NO)), ("goat-like", (NO, YES)), ("oval", (YES, YES)))
+# One colour per series of a plot; as many as there are methods, so Fig. 5 of a run of every
+# method never repeats one (series_colours extends it for larger plots).
 PALETTE = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34))
+           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+           (0, 0, 0), (128, 0, 0))
+
+
+def series_colours(count: int) -> list[tuple[int, int, int]]:
+    """``count`` distinct colours: the palette, then evenly spaced hues, darker and more
+    saturated than any palette colour, for plots with more series than the palette has."""
+    extra = max(0, count - len(PALETTE))
+    hues = [colorsys.hsv_to_rgb(k / extra, 0.9, 0.55) for k in range(extra)]
+    return [*PALETTE[:count], *((round(255 * r), round(255 * g), round(255 * b))
+                                for r, g, b in hues)]
 
 
 @dataclass(frozen=True)
@@ -337,6 +350,7 @@ def draw_goal_index_figure(records: Sequence[EpisodeRecord], path: Path,
     if not curves:
         return False
     last = max(max(c) for c in curves.values())
+    colours = series_colours(len(curves))
     width, height = size
     img = Image.new("RGB", size, "white")
     draw = ImageDraw.Draw(img)
@@ -356,18 +370,17 @@ def draw_goal_index_figure(records: Sequence[EpisodeRecord], path: Path,
             draw.line((x, y1, x, y1 + 4), fill="black")
             draw.text((x - 3, y1 + 8), _goal_bin(k), fill="black")
         draw.text((x0 + panel_w // 2 - 30, height - 20), "goal index", fill="black")
-        for n, curve in enumerate(curves.values()):
-            colour = PALETTE[n % len(PALETTE)]
+        for colour, curve in zip(colours, curves.values(), strict=True):
             pts = [(x0 + (x1 - x0) * (k / last if last else 0.5),
                     y1 - (y1 - y0) * curve[k][panel]) for k in sorted(curve)]
             if len(pts) > 1:
                 draw.line(pts, fill=colour, width=2)
             for x, y in pts:
                 draw.ellipse((x - 3, y - 3, x + 3, y + 3), fill=colour)
-    for n, m in enumerate(curves):
+    for n, (m, colour) in enumerate(zip(curves, colours, strict=True)):
         y = 35 + 16 * n
         lx = width - legend_w + 10
-        draw.line((lx, y + 6, lx + 15, y + 6), fill=PALETTE[n % len(PALETTE)], width=3)
+        draw.line((lx, y + 6, lx + 15, y + 6), fill=colour, width=3)
         draw.text((lx + 20, y), m, fill="black")
     img.save(path)
     return True
