@@ -16,6 +16,7 @@ EXECUTABLES = {name: f"oval_ros.entry:{name}" for name in (
 setup(
     name=PACKAGE,
     version="0.1.0",
+    # The product only: oval_testing (fuzzers, scenes for tests and benchmarks) stays out.
     packages=find_packages(include=["oval_ros", "oval_ros.*", "sim_bridge", "sim_bridge.*"]),
     package_data={"oval_ros": ["data/*"], "sim_bridge": ["data/*"]},
     data_files=[

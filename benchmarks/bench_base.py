@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from oval_interfaces.srv import SimReset, SimStep
+from oval_interfaces.srv import ExecuteAction, SimReset
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
@@ -177,16 +177,16 @@ def measure(probe: Probe, client: Any, run: Run, cycles: int) -> None:
     truth of the frames its answer and the previous answer name. A STOP first gives the
     starting frame (in cmd_vel mode: taken at rest)."""
     deadline = time.monotonic() + 60.0
-    first = probe.call(client, SimStep.Request(action=int(Action.STOP)))
+    first = probe.call(client, ExecuteAction.Request(action=int(Action.STOP)))
     while not first.success:  # the controller has no odometry or depth yet
         if time.monotonic() > deadline:
             raise RuntimeError(f"{client.srv_name} refused STOP: {first.message}")
         probe.spin_for(0.2)
-        first = probe.call(client, SimStep.Request(action=int(Action.STOP)))
+        first = probe.call(client, ExecuteAction.Request(action=int(Action.STOP)))
     before = probe.pose_at(stamp_to_ns(first.stamp))
     for action in CYCLE * cycles:
         t0 = time.perf_counter()
-        answer = probe.call(client, SimStep.Request(action=int(action)))
+        answer = probe.call(client, ExecuteAction.Request(action=int(action)))
         sample = Sample(action, time.perf_counter() - t0, bool(answer.success),
                         bool(answer.collided))
         run.samples.append(sample)
@@ -259,7 +259,7 @@ def cmd_vel_run(args: argparse.Namespace, profile: str, start: tuple[float, floa
     run = Run(f"cmd_vel/{profile}")
     try:
         reset_open_space(probe, args.seed, start)
-        client = probe.node.create_client(SimStep, "base_controller/execute")
+        client = probe.node.create_client(ExecuteAction, "base_controller/execute")
         measure(probe, client, run, args.cycles)
     finally:
         probe.close()
@@ -275,7 +275,7 @@ def stepped_run(args: argparse.Namespace, start: tuple[float, float], log_dir: P
     run = Run("stepped")
     try:
         reset_open_space(probe, args.seed, start)
-        measure(probe, probe.node.create_client(SimStep, "sim/step"), run, args.cycles)
+        measure(probe, probe.node.create_client(ExecuteAction, "sim/step"), run, args.cycles)
     finally:
         probe.close()
         procs.stop()

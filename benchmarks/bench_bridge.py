@@ -23,7 +23,7 @@ from typing import Any
 
 import pybullet as p
 import rclpy
-from oval_interfaces.srv import SimStep
+from oval_interfaces.srv import ExecuteAction
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Image
@@ -64,7 +64,7 @@ def handler_vs_bare(seed: int, width: int, height: int, steps: int) -> tuple[flo
         for k in range(steps):
             action = Action.TURN_LEFT if k % 3 else Action.MOVE_FORWARD
             t0 = time.perf_counter()
-            node._on_step(SimStep.Request(action=int(action)), SimStep.Response())
+            node._on_step(ExecuteAction.Request(action=int(action)), ExecuteAction.Response())
             handler.append(time.perf_counter() - t0)
             view, proj = sim.camera_matrices()
             t0 = time.perf_counter()
@@ -99,7 +99,7 @@ def bridge_rate(
     for key, topic in (("rgb", "camera/color/image_raw"), ("depth", "camera/depth/image_raw"),
                        ("seg", "camera/segmentation/image_raw")):
         node.create_subscription(Image, topic, recorder(got[key]), qos.SENSOR_SUB_RELIABLE)
-    client = node.create_client(SimStep, "sim/step")
+    client = node.create_client(ExecuteAction, "sim/step")
     try:
         spin_until(ex, client.service_is_ready, 60.0)
         spin_until(ex, lambda: node.count_publishers("camera/depth/image_raw") > 0)
@@ -107,7 +107,7 @@ def bridge_rate(
         for k in range(steps):
             action = Action.TURN_LEFT if k % 3 else Action.MOVE_FORWARD
             t0 = time.perf_counter()
-            future = client.call_async(SimStep.Request(action=int(action)))
+            future = client.call_async(ExecuteAction.Request(action=int(action)))
             spin_until(ex, future.done)
             answered.append(time.perf_counter() - t0)
             stamp = stamp_to_ns(future.result().stamp)

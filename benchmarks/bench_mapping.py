@@ -2,7 +2,7 @@
 
 Run: PYTHONPATH=. python benchmarks/bench_mapping.py   (pins itself to one core)
 
-Frames are rendered analytically (oval_ros.mapping.synthetic) in a 20 x 20 m flat of
+Frames are rendered analytically (oval_testing.synthetic) in a 20 x 20 m flat of
 4 x 4 m rooms with 1 m doorways, along a tour of the rooms with full turns.
 The baseline reimplements VLFM's published ObstacleMap approach (Yokoyama et al. 2024):
 a fixed 1000 x 1000 grid at 20 px/m, every depth pixel back-projected at full
@@ -17,9 +17,13 @@ import os
 import platform
 import sys
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
+
+# oval_testing (test support, never installed) lives at the repository root.
+sys.path.append(str(Path(__file__).resolve().parents[1]))
 
 from oval_ros.geometry import (
     CameraIntrinsics,
@@ -30,8 +34,8 @@ from oval_ros.geometry import (
 from oval_ros.mapping.frontiers import extract_frontiers
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.planner import plan_path
-from oval_ros.mapping.synthetic import Wall, box_room, render_depth, wall_cells
 from oval_ros.robot import DEFAULT_ROBOT
+from oval_testing.synthetic import Wall, box_room, render_depth, wall_cells
 
 
 class VlfmObstacleMap:

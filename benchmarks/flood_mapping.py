@@ -4,7 +4,7 @@ Starts the installed ``mapping`` node (its shipped defaults, best-effort sensor
 subscriptions, system clock; ``--stride`` sets its pixel_stride) and publishes, from this
 process, a depth frame (32FC1) + camera_info + camera/pose with one stamp at ``--rate`` Hz
 for ``--duration`` seconds. The depth images are rendered analytically before the flood
-(oval_ros.mapping.synthetic: a 6 x 6 m room with a doorway and a pillar) for a camera
+(oval_testing.synthetic: a 6 x 6 m room with a doorway and a pillar) for a camera
 turning on the spot, so every frame is a real view that changes the map. A frame is handled
 when a ``map`` comes out with its stamp; every ``--every`` seconds the script prints the
 frames published and handled in the period, the lag (frames published after the newest
@@ -20,6 +20,7 @@ import argparse
 import json
 import math
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass
@@ -35,9 +36,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 
+# oval_testing (test support, never installed) lives at the repository root.
+sys.path.append(str(Path(__file__).resolve().parents[1]))
+
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
-from oval_ros.mapping.synthetic import Wall, box_room, render_depth
 from oval_ros.mission.graph import executable, ros_environment
 from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
@@ -47,6 +50,7 @@ from oval_ros.ros_convert import (
     numpy_to_image,
     stamp_to_ns,
 )
+from oval_testing.synthetic import Wall, box_room, render_depth
 
 CAMERA_FRAME, MAP_FRAME = "camera_depth_optical_frame", "map"
 N_VIEWS = 72  # one turn in 5 degree steps

@@ -1,6 +1,6 @@
 """Fuzz every node's inputs: per interface, inputs tried / crashes / refusals.
 
-Starts the whole graph as installed processes (see :mod:`oval_ros.mission.fuzz_graph`),
+Starts the whole graph as installed processes (see :mod:`oval_testing.fuzz_graph`),
 sends ``--count`` malformed inputs per interface from ``--seed``, restarts a node that dies
 and counts the death, then checks the consumers still serve a valid request. Refusals are
 the answers with success / accepted false (services, the action) and the drops the
@@ -25,8 +25,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from oval_ros.fuzz import FuzzLimits
-from oval_ros.mission.fuzz_graph import TARGETS, FuzzGraph, TargetReport, default_env
+# oval_testing (test support, never installed) lives at the repository root.
+sys.path.append(str(Path(__file__).resolve().parents[1]))
+
+from oval_testing.fuzz import FuzzLimits
+from oval_testing.fuzz_graph import TARGETS, FuzzGraph, TargetReport, default_env
 
 
 def machine() -> str:

@@ -3,7 +3,7 @@
 Each round starts the six node executables at once, feeds them (camera frames, sim/step
 calls, a fake base with actions back to back for base_controller) and SIGINTs each at a
 seeded moment uniform in ``--window`` seconds after its start: during its imports, its
-construction, mid-spin and mid-callback (see :mod:`oval_ros.mission.sigint_storm`).
+construction, mid-spin and mid-callback (see :mod:`oval_testing.sigint_storm`).
 Prints per node: runs, exit 0, other exits, hung (killed 15 s after SIGINT), runs whose
 output holds a traceback, and for base_controller how many runs that sent a Twist ended
 on a zero one; then the machine. A failed run's log is kept under ``--out``.
@@ -23,7 +23,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from oval_ros.mission.sigint_storm import StormReport, run_storm
+# oval_testing (test support, never installed) lives at the repository root.
+sys.path.append(str(Path(__file__).resolve().parents[1]))
+
+from oval_testing.sigint_storm import StormReport, run_storm
 
 
 def machine() -> str:

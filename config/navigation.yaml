@@ -3,10 +3,9 @@
 # shared with memory (oval_ros/memory/shared_rule.py): set them for both in a /**: section.
 /**:
   ros__parameters:
-    # --- read-only (fixed at start) ---
+    # --- read-only (fixed at start: each description says why) ---
     seed: 0                       # agent seed; goal k uses seed*100003 + k
-    max_goal_length: 64           # longer goal strings are refused
-    action_service: sim/step      # SimStep-type service executing discrete actions:
+    action_service: sim/step      # ExecuteAction-type service executing discrete actions:
                                   # sim/step (simulator) or base_controller/execute (real base)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0         # inputs further ahead of the node clock are refused (s)
@@ -19,6 +18,7 @@
     vlm_timeout: 30.0             # endpoint timeout (s); on failure phi comes from detections
     use_vision_endpoint: false    # phi from the vision endpoint instead of detections
     # --- settable at runtime (validated), applied at once ---
+    max_goal_length: 64           # longer goal strings are refused
     sync_timeout: 10.0            # wait this long for map/frontiers/memory of a frame (s)
     step_timeout: 30.0            # answer timeout of the action service and memory/query (s)
     query_retry: 3.0              # memory/query resent when unanswered this long (s)

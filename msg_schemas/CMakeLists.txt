@@ -26,7 +26,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/RejectMemoryEntry.srv"
   "srv/MemoryStore.srv"
   "srv/MapFile.srv"
-  "srv/SimStep.srv"
+  "srv/ExecuteAction.srv"
   "srv/SimReset.srv"
   "srv/EvaluateStop.srv"
   "action/FindObject.action"

@@ -7,7 +7,7 @@ also undoes an inherited SIG_IGN (a background job of a script, ``nohup``), whic
 leave a node that nothing but SIGKILL stops. This module imports nothing heavy: only the
 interpreter's own start-up (~45 ms) comes before its handler.
 
-A node then runs :func:`oval_ros.nodes.common.run_node`, which replaces the handler with
+A node then runs :func:`oval_ros.node_kit.common.run_node`, which replaces the handler with
 one that stops the spin loop; a CLI gets Python's ``KeyboardInterrupt`` back, which it turns
 into its own clean stop (exit 130).
 """
@@ -73,9 +73,6 @@ mapping = _node("oval_ros.nodes.mapping_node")
 memory = _node("oval_ros.nodes.memory_node")
 navigation = _node("oval_ros.nodes.navigation_node")
 base_controller = _node("oval_ros.nodes.base_controller_node")
-camera_pose = _node("oval_ros.nodes.camera_pose_node")
-detector = _node("oval_ros.nodes.detector_node")
-sim_detection_server = _node("sim_bridge.detection_server_node")
 camera_pose = _node("oval_ros.nodes.camera_pose_node")
 detector = _node("oval_ros.nodes.detector_node")
 oval_mission = _cli("oval_ros.mission.cli")

@@ -3,7 +3,7 @@
 Dimensions, the camera's mounting on ``base_link`` and its default intrinsics, the depth
 sensor's range and the base's motion limits are written here once, as the defaults of
 :class:`RobotDescription` (the simulated robot). A node declares them as the ``robot.*``
-parameters (``oval_ros.nodes.robot_params``); a real robot overrides them once, for every
+parameters (``oval_ros.node_kit.robot_params``); a real robot overrides them once, for every
 node, with a ``/**:`` section of a parameters file (``config/real_robot.yaml``). Settings
 that depend on the robot (a planner's inflation, a safety corridor) are derived from it,
 plus a margin that is the node's own parameter.

@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
-from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
 from oval_ros.ros_convert import (
     ConversionError,
     color_to_rgb,

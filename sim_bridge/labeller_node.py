@@ -14,8 +14,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
-from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
-from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
+from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     depth_to_metres,

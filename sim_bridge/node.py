@@ -51,7 +51,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped, Twist
 from nav_msgs.msg import Odometry
 from oval_interfaces.msg import SegmentationClasses
-from oval_interfaces.srv import EvaluateStop, SimReset, SimStep
+from oval_interfaces.srv import EvaluateStop, ExecuteAction, SimReset
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image
@@ -59,14 +59,14 @@ from std_msgs.msg import Header
 
 from oval_ros import qos
 from oval_ros.geometry import base_pose_matrix
-from oval_ros.nodes.common import (
+from oval_ros.node_kit.common import (
     DropCounter,
     declare,
     guard_callback,
     guard_service,
     run_node,
 )
-from oval_ros.nodes.robot_params import declare_robot
+from oval_ros.node_kit.robot_params import declare_robot
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
@@ -194,7 +194,7 @@ class SimBridge(Node):
         )
         # Every callback behind the last-resort guard: a request or message the checks
         # below miss is answered as failed (or dropped) and counted, never a dead bridge.
-        self.create_service(SimStep, "sim/step",
+        self.create_service(ExecuteAction, "sim/step",
                             guard_service(self._drops, "sim/step", self._on_step))
         if mode == "cmd_vel":
             self._setup_cmd_vel(drive, odom_rate, camera_rate)
@@ -228,7 +228,8 @@ class SimBridge(Node):
         self.create_timer(drive.dt, guard_callback(self._drops, "physics tick", self._on_physics))
 
     # -- services ---------------------------------------------------------------------
-    def _on_step(self, request: SimStep.Request, response: SimStep.Response) -> SimStep.Response:
+    def _on_step(self, request: ExecuteAction.Request,
+                 response: ExecuteAction.Response) -> ExecuteAction.Response:
         try:
             result = self.session.step(request.action)
         except (ValueError, RuntimeError) as err:

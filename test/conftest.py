@@ -16,6 +16,9 @@ from typing import Any
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# The test support package (oval_testing) is never installed: it is found at the root.
+if str(ROOT) not in sys.path:
+    sys.path.append(str(ROOT))
 
 # Never let DDS discovery leave the machine; keep tests off the user's default domain.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -57,7 +60,7 @@ def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[],
 def teardown_cut() -> str:
     """What run_node's GIL-free watchdog prints before it exits 1 (a teardown hung inside
     rmw): faulthandler's header for its timeout (imported late: conftest needs no ROS)."""
-    from oval_ros.nodes.common import TEARDOWN_GRACE_S, TEARDOWN_LIMIT_S
+    from oval_ros.node_kit.common import TEARDOWN_GRACE_S, TEARDOWN_LIMIT_S
 
     return f"Timeout (0:00:{TEARDOWN_LIMIT_S + TEARDOWN_GRACE_S:02.0f})!"
 

@@ -13,7 +13,7 @@ MESSAGES = [
     "NavigationStatus", "SegmentationClasses",
 ]
 SERVICES = [
-    "RequestGoal", "QueryMemory", "RemoveMemoryEntry", "MemoryStore", "MapFile", "SimStep",
+    "RequestGoal", "QueryMemory", "RemoveMemoryEntry", "MemoryStore", "MapFile", "ExecuteAction",
     "SimReset", "EvaluateStop",
 ]
 # Actions: their Goal, Result and Feedback messages (over DDS in test_goal_action.py).

@@ -17,7 +17,7 @@ import pytest
 from conftest import ROOT, Probe, Processes, clean_exit, executable, wait_until
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from oval_interfaces.srv import SimStep
+from oval_interfaces.srv import ExecuteAction
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 
@@ -120,11 +120,11 @@ def rig(processes: Processes, probe: Probe, request: pytest.FixtureRequest) -> R
     processes.start([executable("base_controller"), "--ros-args", "-r", f"__ns:={ns}",
                      "--params-file", str(ROOT / "config" / "base_controller.yaml")],
                     "base_controller")
-    client = probe.node.create_client(SimStep, f"{ns}/base_controller/execute")
+    client = probe.node.create_client(ExecuteAction, f"{ns}/base_controller/execute")
     answers = []
 
     def warmed_up() -> bool:
-        answers.append(_call(probe, client, SimStep.Request.STOP, timeout=30))
+        answers.append(_call(probe, client, ExecuteAction.Request.STOP, timeout=30))
         return bool(answers[-1].success)
 
     assert wait_until(warmed_up, 30, lambda: probe.wait(lambda: False, 0.2)), (
@@ -140,7 +140,7 @@ def _yaw(pose: Any) -> float:
 
 
 def _call(probe: Probe, client: Any, action: int, timeout: float = 15.0) -> Any:
-    return probe.call(client, SimStep.Request(action=action), timeout)
+    return probe.call(client, ExecuteAction.Request(action=action), timeout)
 
 
 def test_turn_and_forward_end_within_tolerance(
@@ -162,7 +162,7 @@ def test_turn_and_forward_end_within_tolerance(
         return "dropped input (bad_odom)" in log and log.count("dropped input (bad_depth)") >= 1
     assert probe.wait(dropped, 10), processes.log_text("base_controller")
     yaw0 = base.model.pose.yaw
-    turned = _call(probe, client, SimStep.Request.TURN_LEFT)
+    turned = _call(probe, client, ExecuteAction.Request.TURN_LEFT)
     assert turned.success and not turned.collided, turned.message
     assert abs(wrap_angle(_yaw(turned.pose) - yaw0 - CFG.turn_step)) <= CFG.yaw_tolerance
     assert abs(wrap_angle(base.model.pose.yaw - yaw0 - CFG.turn_step)) <= CFG.yaw_tolerance
@@ -171,7 +171,7 @@ def test_turn_and_forward_end_within_tolerance(
     assert stamp_to_seconds(turned.stamp) > 0.0
     x0, y0 = base.model.pose.x, base.model.pose.y
     heading = base.model.pose.yaw
-    moved = _call(probe, client, SimStep.Request.MOVE_FORWARD)
+    moved = _call(probe, client, ExecuteAction.Request.MOVE_FORWARD)
     assert moved.success and not moved.collided, moved.message
     p = moved.pose.position
     along = (p.x - x0) * math.cos(heading) + (p.y - y0) * math.sin(heading)
@@ -180,14 +180,14 @@ def test_turn_and_forward_end_within_tolerance(
     assert stamp_to_seconds(moved.stamp) > stamp_to_seconds(turned.stamp)
     assert base.cmds[-1] == (0.0, 0.0)
     assert max(c[0] for c in base.cmds) > 0.1  # it drove, through cmd_vel
-    tilt = _call(probe, client, SimStep.Request.LOOK_UP)
+    tilt = _call(probe, client, ExecuteAction.Request.LOOK_UP)
     assert not tilt.success and "cannot tilt" in tilt.message and base.cmds[-1] == (0.0, 0.0)
 
 
 @pytest.mark.parametrize("rig", [0.18 + 0.2], indirect=True)
 def test_wall_inside_the_safety_distance_blocks_forward(rig: Rig, probe: Probe) -> None:
     base, client = rig.base, rig.client
-    answer = _call(probe, client, SimStep.Request.MOVE_FORWARD)
+    answer = _call(probe, client, ExecuteAction.Request.MOVE_FORWARD)
     assert answer.success and answer.collided, answer.message
     assert "0.20 m ahead" in answer.message
     assert base.cmds and base.cmds[-1] == (0.0, 0.0)
@@ -198,7 +198,7 @@ def test_wall_inside_the_safety_distance_blocks_forward(rig: Rig, probe: Probe) 
 @pytest.mark.parametrize("rig", [0.18 + 0.45], indirect=True)
 def test_forward_stops_at_the_safety_distance(rig: Rig, probe: Probe) -> None:
     base, client = rig.base, rig.client
-    answer = _call(probe, client, SimStep.Request.MOVE_FORWARD)
+    answer = _call(probe, client, ExecuteAction.Request.MOVE_FORWARD)
     assert answer.success and answer.collided, answer.message
     gap = base.wall_x - base.model.pose.x - 0.18
     assert 0.25 < gap < 0.33, gap
@@ -207,7 +207,7 @@ def test_forward_stops_at_the_safety_distance(rig: Rig, probe: Probe) -> None:
 
 def test_odometry_loss_mid_action_fails_with_zero_twist(rig: Rig, probe: Probe) -> None:
     base, client = rig.base, rig.client
-    future = client.call_async(SimStep.Request(action=SimStep.Request.MOVE_FORWARD))
+    future = client.call_async(ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD))
     assert probe.wait(lambda: any(vx > 0.05 for vx, _ in base.cmds), 10)
     base.odom_on = False
     lost_at = time.monotonic()
@@ -220,9 +220,9 @@ def test_odometry_loss_mid_action_fails_with_zero_twist(rig: Rig, probe: Probe) 
 
 def test_second_request_while_busy_is_refused(rig: Rig, probe: Probe) -> None:
     base, client = rig.base, rig.client
-    first = client.call_async(SimStep.Request(action=SimStep.Request.TURN_RIGHT))
+    first = client.call_async(ExecuteAction.Request(action=ExecuteAction.Request.TURN_RIGHT))
     assert probe.wait(lambda: any(wz < -0.1 for _, wz in base.cmds), 10)
-    second = _call(probe, client, SimStep.Request.TURN_LEFT, timeout=5)
+    second = _call(probe, client, ExecuteAction.Request.TURN_LEFT, timeout=5)
     assert not second.success and "busy" in second.message
     assert not first.done()  # refused at once, while the first is still running
     assert probe.wait(first.done, 15)
@@ -233,7 +233,7 @@ def test_shutdown_mid_action_sends_zero_twist(
     rig: Rig, probe: Probe, processes: Processes
 ) -> None:
     base, client = rig.base, rig.client
-    client.call_async(SimStep.Request(action=SimStep.Request.TURN_LEFT))
+    client.call_async(ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
     assert probe.wait(lambda: any(wz > 0.3 for _, wz in base.cmds), 10), base.cmds
     proc = processes.procs[0][0]
     proc.send_signal(signal.SIGINT)

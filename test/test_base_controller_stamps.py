@@ -6,7 +6,7 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 from conftest import Probe, Processes
 from nav_msgs.msg import Odometry
-from oval_interfaces.srv import SimStep
+from oval_interfaces.srv import ExecuteAction
 from std_msgs.msg import Header
 from test_base_controller_node import Rig, _call, private_domain, rig  # noqa: F401
 
@@ -24,7 +24,7 @@ def test_a_far_future_odometry_stamp_is_refused(
         "base_controller"), 10), processes.log_text("base_controller")
     # Without the refusal every later (genuine) message would be "out of order" and the
     # action would fail for stale odometry.
-    turned = _call(probe, rig.client, SimStep.Request.TURN_LEFT)
+    turned = _call(probe, rig.client, ExecuteAction.Request.TURN_LEFT)
     assert turned.success and not turned.collided, turned.message
     assert stamp_to_seconds(turned.stamp) < now.sec + 10
 
@@ -39,5 +39,5 @@ def test_odometry_time_starting_again_clears_the_history(
     rig.base.pub_odom.publish(restarted)
     assert probe.wait(lambda: "odometry history cleared" in processes.log_text(
         "base_controller"), 10), processes.log_text("base_controller")
-    turned = _call(probe, rig.client, SimStep.Request.TURN_RIGHT)
+    turned = _call(probe, rig.client, ExecuteAction.Request.TURN_RIGHT)
     assert turned.success and not turned.collided, turned.message

@@ -9,7 +9,7 @@ import time
 import pytest
 from conftest import wait_until
 
-from oval_ros.perception.scheduler import Outcome, RequestScheduler
+from oval_ros.perception.scheduler import FinishedJob, RequestScheduler
 
 
 def pause() -> None:
@@ -41,7 +41,7 @@ class FakeBackend:
 
 def test_newest_replaces_waiting_one_at_a_time_in_order() -> None:
     backend = FakeBackend()
-    delivered: list[Outcome[int, str]] = []
+    delivered: list[FinishedJob[int, str]] = []
     scheduler = RequestScheduler(backend, delivered.append)
     try:
         assert scheduler.submit(1) is False
@@ -69,7 +69,7 @@ def test_newest_replaces_waiting_one_at_a_time_in_order() -> None:
 
 def test_failure_is_delivered_and_the_next_job_runs() -> None:
     backend = FakeBackend()
-    delivered: list[Outcome[int, str]] = []
+    delivered: list[FinishedJob[int, str]] = []
     scheduler = RequestScheduler(backend, delivered.append)
     try:
         scheduler.submit(-1)
@@ -91,7 +91,7 @@ def test_min_period_spaces_request_starts() -> None:
         starts.append(time.monotonic())
         return job
 
-    delivered: list[Outcome[int, int]] = []
+    delivered: list[FinishedJob[int, int]] = []
     scheduler = RequestScheduler(work, delivered.append, min_period=0.2)
     try:
         def feed() -> None:
@@ -107,7 +107,7 @@ def test_min_period_spaces_request_starts() -> None:
 
 def test_nothing_delivered_after_close() -> None:
     backend = FakeBackend()
-    delivered: list[Outcome[int, str]] = []
+    delivered: list[FinishedJob[int, str]] = []
     scheduler = RequestScheduler(backend, delivered.append)
     scheduler.submit(1)
     assert wait_until(lambda: backend.started == [1], 5, pause)

@@ -1,4 +1,4 @@
-"""The fuzz generator (oval_ros.fuzz): reproducible, on the wire, bounded, and it covers the
+"""The fuzz generator (oval_testing.fuzz): reproducible, on the wire, bounded, and it covers the
 malformations the nodes must refuse (no ROS context needed)."""
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from typing import Any
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from oval_ros.fuzz import Fuzzer, FuzzLimits, Mutation, apply, bad_strings, get_field, leaves
-from oval_ros.mission.fuzz_graph import TARGETS, Target, sample_of, valid_dataset
+from oval_testing.fuzz import Fuzzer, FuzzLimits, Mutation, apply, bad_strings, get_field, leaves
+from oval_testing.fuzz_graph import TARGETS, Target, sample_of, valid_dataset
 
 STAMP = 1_700_000_000_000_000_000
 COUNT = 200

@@ -2,7 +2,7 @@
 process each), 200 malformed inputs on every interface it consumes, then each consumer must
 still be running and still serve a valid request.
 
-One graph serves the whole file (oval_ros.mission.fuzz_graph): sim_bridge with a world,
+One graph serves the whole file (oval_testing.fuzz_graph): sim_bridge with a world,
 auto_labeller, mapping, memory, navigation, base_controller and a cmd_vel-mode sim_bridge
 under /drive, with the mission's parameters (reliable sensors). Each interface's stream is
 seeded (SEED) and sent once; the tests of its consumers share the result. After a stream,
@@ -25,8 +25,8 @@ from pathlib import Path
 
 import pytest
 
-from oval_ros.fuzz import FuzzLimits
-from oval_ros.mission.fuzz_graph import (
+from oval_testing.fuzz import FuzzLimits
+from oval_testing.fuzz_graph import (
     TARGETS,
     FuzzGraph,
     Target,

@@ -16,7 +16,7 @@ from oval_ros.mapping.frontiers import (
     frontier_mask,
 )
 from oval_ros.mapping.obstacle_map import ObstacleMap
-from oval_ros.mapping.synthetic import box_room, look_around
+from oval_testing.synthetic import box_room, look_around
 
 K = CameraIntrinsics.from_hfov(320, 240, math.radians(79.0))
 ROOM = box_room(-1.975, -1.975, 4.0, 1.0)  # doorway in the x = 2.025 wall, |y - 0.025| < 0.5

@@ -12,7 +12,7 @@ from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.mapping.grid import GridLimitError, GrowingGrid
 from oval_ros.mapping.map_io import load_map, read_pgm, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
-from oval_ros.mapping.synthetic import Wall, box_room, look_around, render_depth, wall_cells
+from oval_testing.synthetic import Wall, box_room, look_around, render_depth, wall_cells
 
 K = CameraIntrinsics.from_hfov(320, 240, math.radians(79.0))
 # Walls on cell centres (x = -1.975 ...) so a wall never straddles two cells by rounding.

@@ -19,7 +19,7 @@ from oval_ros.mapping.planner import (
     path_length,
     plan_path,
 )
-from oval_ros.mapping.synthetic import Wall, box_room, look_around
+from oval_testing.synthetic import Wall, box_room, look_around
 
 RES = 0.05
 

@@ -24,7 +24,7 @@ from oval_ros.geometry import (
     transform_points,
 )
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
-from oval_ros.mapping.synthetic import Wall, box_room, render_depth
+from oval_testing.synthetic import Wall, box_room, render_depth
 
 K = CameraIntrinsics.from_hfov(160, 120, math.radians(79.0))
 # A low box (obstacle band) and a kerb below it (neither obstacle nor floor).

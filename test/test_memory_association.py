@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.entry import MemoryEntry
-from oval_ros.memory.store import Action, MemoryStore, Outcome
+from oval_ros.memory.store import DetectionFate, Fate, MemoryStore
 
 K = CameraIntrinsics(320, 240, 200.0, 200.0, 160.0, 120.0)
 CAMERA_HEIGHT = 0.88  # MemoryConfig.camera_height: the store's floor is z = 0
@@ -169,7 +169,7 @@ def facing(target: tuple[float, float], heading: float, radius: float, tilt: flo
 
 
 def observe(store: MemoryStore, view: View, labels: dict[str, str], stamp: float,
-            score: float = 0.8) -> dict[str, Outcome]:
+            score: float = 0.8) -> dict[str, DetectionFate]:
     """Insert the detections of the named objects visible in ``view``."""
     names = [n for n in labels if n in view.boxes]
     outs = store.insert_detections(view.rgb, view.depth, K, view.pose,
@@ -221,7 +221,7 @@ def test_one_object_from_36_views_is_one_entry(size: Vec, label: str, margin: fl
             view = render(scene, *facing((0.0, 0.0), heading, distance + margin))
             assert "obj" in view.boxes
             out = observe(store, view, {"obj": label}, float(seen))["obj"]
-            assert out.action is not Action.DROPPED, out.reason
+            assert out.fate is not Fate.DROPPED, out.reason
             seen += 1
     entries = store.entries()
     assert len(entries) == 1, describe(entries)
@@ -255,7 +255,7 @@ def test_two_identical_chairs_one_metre_apart_are_two_entries() -> None:
         assert list(outs) in (["a", "b"], ["a"], ["b"]), (p, view.boxes)
         together += len(outs) == 2
         apart += len(outs) == 1
-        assert all(o.action is not Action.DROPPED for o in outs.values())
+        assert all(o.fate is not Fate.DROPPED for o in outs.values())
     assert (together, apart) == (6, 6)
     entries = store.entries()
     assert len(entries) == 2, describe(entries)
@@ -321,7 +321,7 @@ def test_cups_either_side_of_a_wall_are_two_entries(wall: float, same_colours: b
             view = render(scene, *p)
             assert set(view.boxes) == {name}, (p, view.boxes)
             out = observe(store, view, labels, stamp)[name]
-            assert out.action is not Action.DROPPED, out.reason
+            assert out.fate is not Fate.DROPPED, out.reason
             stamp += 1.0
     entries = store.entries()
     assert len(entries) == 2, describe(entries)
@@ -340,7 +340,7 @@ def test_one_cup_under_four_names_is_one_entry_found_by_cup_and_mug() -> None:
     for k in range(12):
         view = render(scene, *facing((0.0, 0.0), HEADINGS[k], 1.0 + 0.25 * (k % 3)))
         out = observe(store, view, {"cup": names[k % 4]}, float(k))["cup"]
-        assert out.action is not Action.DROPPED, out.reason
+        assert out.fate is not Fate.DROPPED, out.reason
     entries = store.entries()
     assert len(entries) == 1, describe(entries)
     [e] = entries
@@ -370,7 +370,7 @@ def test_five_percent_confusion_keeps_one_entry_with_the_right_top_label() -> No
         view = render(scene, *plant_pose(k))
         label = "vase" if confused else "potted plant"
         out = observe(store, view, {"plant": label}, float(k), score)["plant"]
-        assert out.action is not Action.DROPPED, out.reason
+        assert out.fate is not Fate.DROPPED, out.reason
     assert wrong == 5  # this seed's stream: five confusions in 100
     entries = store.entries()
     assert len(entries) == 1, describe(entries)
@@ -414,7 +414,7 @@ def test_rejection_drops_the_goal_evidence_and_new_views_add_it_back() -> None:
     for k in range(3):
         out = observe(store, render(scene, *plant_pose(10 + k)), {"plant": "vase"},
                       10.0 + k)["plant"]
-        assert (out.action, out.entry_id) == (Action.MERGED, e.id)
+        assert (out.fate, out.entry_id) == (Fate.MERGED, e.id)
     [again] = store.entries()
     assert again.labels["vase"] > 0.0 and again.rejections == 1
     assert again.observations == len(stream) + 3

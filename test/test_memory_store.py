@@ -15,7 +15,7 @@ from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.memory.features import OpenCVMatcher
 from oval_ros.memory.matching import AssociationConfig, AssociationMode
-from oval_ros.memory.store import Action, MemoryConfig, MemoryStore
+from oval_ros.memory.store import Fate, MemoryConfig, MemoryStore
 
 K = CameraIntrinsics(320, 240, 200.0, 200.0, 160.0, 120.0)
 CENTRE_BOX = (96, 56, 224, 184)  # 128 px square, centre pixel = image centre (159.5, 119.5)
@@ -75,7 +75,7 @@ def test_first_observation_is_inserted_with_its_descriptors(store: MemoryStore) 
     rgb, depth = frame(texture(1))
     [out] = store.insert_detections(rgb, depth, K, cam(), [Detection("Cups", 0.9, CENTRE_BOX)],
                                     stamp=3.0)
-    assert (out.action, out.entry_id, out.reason) == (Action.INSERTED, 1, "new label")
+    assert (out.fate, out.entry_id, out.reason) == (Fate.INSERTED, 1, "new label")
     e = store.entries()[0]
     assert e.label == "cup" and e.raw_label == "Cups"
     # Camera 1 m high facing +x, a 128 px box at 2 m: the median of its depth points.
@@ -93,7 +93,7 @@ def test_same_place_same_scene_merges_above_tau_u(store: MemoryStore) -> None:
     det = [Detection("cup", 0.9, CENTRE_BOX)]
     store.insert_detections(rgb, depth, K, cam(), det, 1.0)
     [out] = store.insert_detections(rgb, depth, K, cam(), det, 2.0)
-    assert out.action is Action.MERGED and out.entry_id == 1
+    assert out.fate is Fate.MERGED and out.entry_id == 1
     assert out.reason == "S_m 1.000 > tau_u"
     assert calls(store) == 0
     [e] = store.entries()
@@ -106,7 +106,7 @@ def test_other_room_far_away_is_new_below_tau_l(store: MemoryStore) -> None:
     rgb2, depth2 = frame(texture(1), background=(240, 30, 200))
     [out] = store.insert_detections(rgb2, depth2, K, cam(y=3.0),
                                     [Detection("cup", 0.9, CENTRE_BOX)], 2.0)
-    assert out.action is Action.INSERTED and out.entry_id == 2
+    assert out.fate is Fate.INSERTED and out.entry_id == 2
     assert out.reason.endswith("< tau_l")
     assert calls(store) == 0
 
@@ -116,7 +116,7 @@ def test_other_label_is_never_matched(store: MemoryStore) -> None:
     store.insert_detections(rgb, depth, K, cam(), [Detection("cup", 0.9, CENTRE_BOX)], 1.0)
     [out] = store.insert_detections(rgb, depth, K, cam(), [Detection("mug", 0.9, CENTRE_BOX)],
                                     2.0)
-    assert (out.action, out.reason) == (Action.INSERTED, "new label")
+    assert (out.fate, out.reason) == (Fate.INSERTED, "new label")
 
 
 def test_ambiguous_band_same_object_from_another_view_merges(store: MemoryStore) -> None:
@@ -127,7 +127,7 @@ def test_ambiguous_band_same_object_from_another_view_merges(store: MemoryStore)
     [out] = store.insert_detections(rgb2, depth2, K, cam(y=0.5),
                                     [Detection("cup", 0.9, CENTRE_BOX)], 2.0)
     assert calls(store) == 1
-    assert out.action is Action.MERGED and out.entry_id == 1
+    assert out.fate is Fate.MERGED and out.entry_id == 1
     assert "ambiguous" in out.reason
     assert len(store.entries()) == 1
 
@@ -139,7 +139,7 @@ def test_ambiguous_band_other_object_is_new(store: MemoryStore) -> None:
     [out] = store.insert_detections(rgb2, depth2, K, cam(y=0.5),
                                     [Detection("cup", 0.9, CENTRE_BOX)], 2.0)
     assert calls(store) == 1
-    assert out.action is Action.INSERTED and out.entry_id == 2
+    assert out.fate is Fate.INSERTED and out.entry_id == 2
     assert "ambiguous" in out.reason
 
 
@@ -150,7 +150,7 @@ def test_ambiguous_band_without_feature_matching_is_new() -> None:
     store.insert_detections(rgb, depth, K, cam(), [Detection("cup", 0.9, CENTRE_BOX)], 1.0)
     [out] = store.insert_detections(rgb, depth, K, cam(y=0.5),
                                     [Detection("cup", 0.9, CENTRE_BOX)], 2.0)
-    assert out.action is Action.INSERTED and out.reason.endswith("matching off")
+    assert out.fate is Fate.INSERTED and out.reason.endswith("matching off")
     assert calls(store) == 0
 
 
@@ -166,10 +166,10 @@ def test_merge_rule_through_the_store(store: MemoryStore) -> None:
     # sigma = 10 holds at 640 px wide; the store scales it to this image width.
     assert c_off == pytest.approx(np.exp(-10.0 * K.width / 640 * 20.0 * 2.0 / 128**2))
     [out] = store.insert_detections(rgb_mid, depth, K, cam(), [det_mid], 2.0)
-    assert out.action is Action.MERGED
+    assert out.fate is Fate.MERGED
     assert (e.confidence, len(e.crops)) == (1.0, 2)  # C_i ≤ C_j: overwritten, crops added
     [out] = store.insert_detections(rgb_off, depth, K, cam(y=0.2), [det_off], 3.0)
-    assert out.action is Action.MERGED
+    assert out.fate is Fate.MERGED
     assert (e.confidence, len(e.crops), e.observations) == (1.0, 2, 3)  # C_i > C_j: kept
 
 
@@ -177,7 +177,7 @@ def test_two_boxes_of_one_frame_are_two_instances(store: MemoryStore) -> None:
     rgb, depth = frame(texture(1))
     dets = [Detection("cup", 0.9, CENTRE_BOX), Detection("cup", 0.8, CENTRE_BOX)]
     outs = store.insert_detections(rgb, depth, K, cam(), dets, 1.0)
-    assert [(o.action, o.entry_id) for o in outs] == [(Action.INSERTED, 1), (Action.INSERTED, 2)]
+    assert [(o.fate, o.entry_id) for o in outs] == [(Fate.INSERTED, 1), (Fate.INSERTED, 2)]
     assert outs[1].reason == "only same-frame entries"
 
 
@@ -200,13 +200,13 @@ def test_validation_drops_and_counts(store: MemoryStore) -> None:
         "label_too_long", "label_junk", "label_junk", "box_zero_area", "box_zero_area",
         "box_outside", "box_outside", "no_depth",
     ]
-    assert all(o.action is Action.DROPPED and o.entry_id is None for o in outs[:12])
+    assert all(o.fate is Fate.DROPPED and o.entry_id is None for o in outs[:12])
     assert dict(store.dropped) == {
         "score_not_finite": 2, "score_out_of_range": 1, "label_empty": 1,
         "label_too_long": 1, "label_junk": 2, "box_zero_area": 2, "box_outside": 2,
         "no_depth": 1,
     }
-    assert outs[12].action is Action.INSERTED
+    assert outs[12].fate is Fate.INSERTED
     [sofa] = store.entries()
     # Clipped box centre u = 29.5 lands in the NaN columns: X is the median of the valid
     # depth points (columns 40-59, median u ~ 49.5) at 2 m.
@@ -239,7 +239,7 @@ def test_ids_are_deterministic() -> None:
         for k in range(4):
             rgb, depth = frame(texture(k % 2))
             dets = [Detection("cup", 0.9, CENTRE_BOX), Detection("wall", 0.9, CENTRE_BOX)]
-            out += [(o.action.value, o.entry_id)
+            out += [(o.fate.value, o.entry_id)
                     for o in s.insert_detections(rgb, depth, K, cam(y=k), dets, float(k))]
         return out
 

@@ -22,8 +22,8 @@ from oval_ros.navigation.goal_runner import (
     CameraPose,
     Finish,
     FrameSync,
+    GoalOutcome,
     GoalRunner,
-    Outcome,
     QueryAnswer,
     RunnerConfig,
     SendAction,
@@ -142,7 +142,7 @@ def test_normal_cycle_decides_on_each_answered_frame_once_everything_arrived() -
     rig.answer(300)
     rig.frame(300, x=0.25)
     finish = rig.tick()
-    assert finish == Finish(Outcome.STOPPED, "STOP (verified)") and rig.runner.done
+    assert finish == Finish(GoalOutcome.STOPPED, "STOP (verified)") and rig.runner.done
     assert [p.detections[0].label for p in rig.agent.percepts] == ["label100", "label200",
                                                                    "label300"]
     assert [p.collided for p in rig.agent.percepts] == [False, True, False]
@@ -156,7 +156,7 @@ def test_without_any_frame_a_stop_fetches_one_and_is_not_a_step() -> None:
     assert rig.start() == SendAction(Action.STOP, counted=False)
     rig.answer(50)
     rig.frame(50)
-    assert rig.tick() == Finish(Outcome.STOPPED, "STOP (verified)")
+    assert rig.tick() == Finish(GoalOutcome.STOPPED, "STOP (verified)")
     assert rig.runner.steps == 0 and len(rig.agent.percepts) == 1
 
 
@@ -180,7 +180,7 @@ def test_lost_frame_with_nothing_newer_fetches_one_then_ends_the_goal_in_an_erro
     assert rig.tick(1.1) == SendAction(Action.STOP, counted=False), "a fresh frame, once"
     rig.answer(300)
     finish = rig.tick(1.1)
-    assert isinstance(finish, Finish) and finish.outcome is Outcome.ERROR
+    assert isinstance(finish, Finish) and finish.outcome is GoalOutcome.ERROR
     assert "never arrived" in finish.message and len(rig.agent.percepts) == 1
 
 
@@ -192,7 +192,7 @@ def test_late_part_decides_on_what_arrived_after_the_sync_timeout(late: str) -> 
     rig.answer(200)
     rig.frame(200, x=0.25, parts=[p for p in PARTS if p != late])
     assert rig.tick(0.5) is None
-    assert rig.tick(0.6) == Finish(Outcome.STOPPED, "STOP (verified)")
+    assert rig.tick(0.6) == Finish(GoalOutcome.STOPPED, "STOP (verified)")
     assert rig.agent.percepts[-1].x == 0.25
     assert rig.log.reasons() == ["late_frame"] and late in rig.log.drops[0][1]
 
@@ -220,7 +220,7 @@ def test_stale_frames_and_parts_are_refused_and_never_decided_on() -> None:
     assert rig.tick(1.1) == SendAction(Action.STOP, counted=False)
     rig.answer(400)
     finish = rig.tick(1.1)
-    assert isinstance(finish, Finish) and finish.outcome is Outcome.ERROR
+    assert isinstance(finish, Finish) and finish.outcome is GoalOutcome.ERROR
     assert all(p.x != 7.0 for p in rig.agent.percepts)
 
 
@@ -248,7 +248,7 @@ def test_time_going_back_resynchronises_on_a_fresh_frame() -> None:
     rig.frames.add_part("map", 5000 * MS)  # an old publication still in flight
     rig.answer(500)
     rig.frame(500, x=1.0)
-    assert rig.tick() == Finish(Outcome.STOPPED, "STOP (verified)")
+    assert rig.tick() == Finish(GoalOutcome.STOPPED, "STOP (verified)")
     last = rig.agent.percepts[-1]
     assert last.detections[0].label == "label500" and last.collided, "the moving action's"
     assert rig.frames.floor == 500 * MS and rig.frames.time_went_back == 1
@@ -262,7 +262,7 @@ def test_time_going_back_while_waiting_does_not_wait_forever() -> None:
     assert rig.answer(100) == SendAction(Action.STOP, counted=False)
     rig.answer(350)
     rig.frame(350, x=2.0)
-    assert rig.tick() == Finish(Outcome.STOPPED, "STOP (verified)")
+    assert rig.tick() == Finish(GoalOutcome.STOPPED, "STOP (verified)")
     assert rig.agent.percepts[-1].x == 2.0
 
 
@@ -272,7 +272,7 @@ def test_step_timeout_ends_the_goal_in_an_error() -> None:
     rig.start()
     assert rig.tick(1.9) is None
     finish = rig.tick(0.2)
-    assert finish == Finish(Outcome.ERROR, "no answer from sim/step in time")
+    assert finish == Finish(GoalOutcome.ERROR, "no answer from sim/step in time")
     rig.answer(200)  # a late answer still raises the floor
     assert rig.frames.floor == 200 * MS and rig.tick() is None
 
@@ -281,11 +281,11 @@ def test_query_service_and_answer_timeouts() -> None:
     rig = Rig([Action.STOP])
     assert rig.runner.needs_query_service
     assert rig.tick(0.4, query_ready=False) is None
-    assert rig.tick(0.2, query_ready=False) == Finish(Outcome.ERROR,
+    assert rig.tick(0.2, query_ready=False) == Finish(GoalOutcome.ERROR,
                                                        "memory/query is not available")
     rig = Rig([Action.STOP])
     assert isinstance(rig.tick(), SendQuery) and not rig.runner.needs_query_service
-    assert rig.tick(2.1) == Finish(Outcome.ERROR, "no answer from memory/query in time")
+    assert rig.tick(2.1) == Finish(GoalOutcome.ERROR, "no answer from memory/query in time")
 
 
 def test_an_unanswered_query_is_sent_again_and_a_lost_action_followed_by_a_stop() -> None:
@@ -311,7 +311,7 @@ def test_an_unanswered_query_is_sent_again_and_a_lost_action_followed_by_a_stop(
     # Nothing answers at all: a STOP every action_retry, the error at step_timeout.
     assert rig.tick(0.9) == SendAction(Action.STOP, counted=False)
     assert rig.tick(0.9) == SendAction(Action.STOP, counted=False)
-    assert rig.tick(0.3) == Finish(Outcome.ERROR, "no answer from sim/step in time")
+    assert rig.tick(0.3) == Finish(GoalOutcome.ERROR, "no answer from sim/step in time")
 
 
 @pytest.mark.parametrize("waiting", ["query", "action", "frame"])
@@ -326,10 +326,10 @@ def test_cancel_while_waiting_ends_the_goal_cancelled(waiting: str) -> None:
         rig.answer(200)
         assert rig.tick() is None and rig.runner.waiting_for == 200 * MS
     rig.runner.cancel()
-    assert rig.tick() == Finish(Outcome.CANCELLED, "cancelled by request")
+    assert rig.tick() == Finish(GoalOutcome.CANCELLED, "cancelled by request")
     rig.frame(200)
     rig.runner.on_query_answer(TERMS)
-    assert rig.tick(5.0) is None and rig.runner.outcome is Outcome.CANCELLED
+    assert rig.tick(5.0) is None and rig.runner.outcome is GoalOutcome.CANCELLED
 
 
 def test_refusals_and_the_step_budget() -> None:
@@ -337,12 +337,12 @@ def test_refusals_and_the_step_budget() -> None:
     rig.frame(100)
     rig.start()
     rig.runner.on_step_answer(StepAnswer(False, "busy"))
-    assert rig.tick() == Finish(Outcome.ERROR, "sim/step refused: busy")
+    assert rig.tick() == Finish(GoalOutcome.ERROR, "sim/step refused: busy")
 
     rig = Rig([Action.MOVE_FORWARD])
     rig.tick()
     rig.runner.on_query_answer(QueryAnswer(False, "junk goal"))
-    assert rig.tick() == Finish(Outcome.ERROR, "memory refused the goal: junk goal")
+    assert rig.tick() == Finish(GoalOutcome.ERROR, "memory refused the goal: junk goal")
 
     rig = Rig([Action.MOVE_FORWARD])
     rig.frame(100)
@@ -353,14 +353,15 @@ def test_refusals_and_the_step_budget() -> None:
     assert any("unknown to every synonym layer" in w for w in rig.log.warnings)
     rig.answer(200)
     rig.frame(200)
-    assert rig.tick() == Finish(Outcome.STEP_BUDGET_EXHAUSTED, "no STOP within the step budget")
+    assert rig.tick() == Finish(GoalOutcome.STEP_BUDGET_EXHAUSTED,
+                                "no STOP within the step budget")
 
 
 def test_no_camera_info_is_an_error_at_the_sync_timeout() -> None:
     rig = Rig([Action.STOP], camera=False)
     rig.frame(100)
     assert rig.start() is None
-    assert rig.tick(1.1) == Finish(Outcome.ERROR, "no valid camera/camera_info received")
+    assert rig.tick(1.1) == Finish(GoalOutcome.ERROR, "no valid camera/camera_info received")
 
 
 def test_buffer_evicts_by_arrival_and_keeps_the_awaited_frame() -> None:

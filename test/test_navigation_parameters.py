@@ -71,4 +71,4 @@ def test_read_only_and_invalid_values_are_refused_valid_ones_applied(
     assert done.outcome == "error" and "no answer from sim/step" in done.message
     assert time.monotonic() - began < 20.0, "the 30 s default, not the 1 s set at runtime"
     assert done.terms == ["cup"]
-    assert "apply from the next goal" in processes.log_text("navigation")
+    assert "applies from the next goal" in processes.log_text("navigation")

@@ -7,7 +7,7 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from oval_ros.nodes.common import run_node
+from oval_ros.node_kit.common import run_node
 
 
 def test_error_after_shutdown_is_a_clean_stop() -> None:

@@ -27,7 +27,7 @@ def test_mermaid_chains_publishers_topics_and_readers() -> None:
                            services={"/map/clear": "std_srvs/srv/Trigger"})
     reader = NodeFacts("navigation", subscribes={"/map": "nav_msgs/msg/OccupancyGrid"},
                        clients={"/map/clear": "std_srvs/srv/Trigger",
-                                "/sim/step": "oval_interfaces/srv/SimStep"})
+                                "/sim/step": "oval_interfaces/srv/ExecuteAction"})
     text = render_mermaid([driver_fed, reader])
     assert text.startswith("```mermaid\nflowchart LR\n") and text.endswith("```")
     assert '  mapping --> t0("/map"):::topic --> navigation' in text

@@ -1,4 +1,4 @@
-"""The last-resort callback guard and the drop-log period of oval_ros.nodes.common."""
+"""The last-resort callback guard and the drop-log period of oval_ros.node_kit.common."""
 
 from __future__ import annotations
 
@@ -8,13 +8,13 @@ from typing import Any
 
 import pytest
 import rclpy
-from oval_interfaces.srv import RequestGoal, SimStep
+from oval_interfaces.srv import ExecuteAction, RequestGoal
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from oval_ros.nodes.common import (
+from oval_ros.node_kit.common import (
     CALLBACK_ERROR,
     DROP_LOG_PERIOD_ENV,
     DropCounter,
@@ -85,10 +85,11 @@ def test_a_raising_service_callback_answers_failed(node: Node) -> None:
     def fine(request: Any, response: Any) -> Any:
         response.success, response.message = True, "ok"
         return response
-    answer = guard_service(drops, "sim/step", broken)(SimStep.Request(), SimStep.Response())
-    assert isinstance(answer, SimStep.Response) and not answer.success
+    answer = guard_service(drops, "sim/step", broken)(ExecuteAction.Request(),
+                                                      ExecuteAction.Response())
+    assert isinstance(answer, ExecuteAction.Response) and not answer.success
     assert answer.message.startswith("internal error in sim/step: KeyError")
-    ok = guard_service(drops, "sim/step", fine)(SimStep.Request(), SimStep.Response())
+    ok = guard_service(drops, "sim/step", fine)(ExecuteAction.Request(), ExecuteAction.Response())
     assert ok.success and ok.message == "ok"
     assert drops.counts[CALLBACK_ERROR] == 1
 
@@ -99,7 +100,7 @@ def test_async_service_callbacks_are_guarded_as_coroutines(node: Node) -> None:
     async def broken(request: Any, response: Any) -> Any:
         raise ValueError("no")
     guarded = guard_service(drops, "execute", broken)
-    coroutine = guarded(SimStep.Request(), SimStep.Response())
+    coroutine = guarded(ExecuteAction.Request(), ExecuteAction.Response())
     with pytest.raises(StopIteration) as done:
         coroutine.send(None)
     assert not done.value.value.success and "ValueError: no" in done.value.value.message

@@ -14,8 +14,8 @@ from conftest import ROOT, Probe, Processes, executable
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
 from rclpy.parameter import parameter_value_to_python
 
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.shared_params import declare_shared_rule
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.shared_params import declare_shared_rule
 
 NODES = ["sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller",
          "detector", "sim_detection_server"]

@@ -18,7 +18,7 @@ from conftest import teardown_cut, wait_until
 SCRIPT = """
 import ctypes, sys, time
 from rclpy.node import Node
-from oval_ros.nodes.common import run_node
+from oval_ros.node_kit.common import run_node
 
 class Stuck(Node):
     def __init__(self):

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from oval_ros.mission.fuzz_graph import FuzzGraph, default_env
+from oval_testing.fuzz_graph import FuzzGraph, default_env
 
 VICTIMS = ["memory", "mapping", "sim_bridge", "auto_labeller", "navigation"]
 

@@ -37,7 +37,7 @@ LITERAL_FOV = re.compile(r"from_hfov\([^()]*(?:radians|deg2rad)\(\s*\d")
 NODE_MODULES = ("oval_ros/nodes/mapping_node.py", "oval_ros/nodes/memory_node.py",
                 "oval_ros/nodes/navigation_node.py", "oval_ros/nodes/base_controller_node.py",
                 "sim_bridge/node.py")
-ONE_PLACE = {"oval_ros/robot.py", "oval_ros/nodes/robot_params.py"}
+ONE_PLACE = {"oval_ros/robot.py", "oval_ros/node_kit/robot_params.py"}
 
 
 def product_sources() -> dict[str, str]:
@@ -149,7 +149,7 @@ def test_no_product_module_writes_the_robot_again() -> None:
 def test_shared_settings_are_declared_by_one_helper() -> None:
     declaring = {path for path, source in product_sources().items()
                  if set(DECLARED.findall(source)) & set(SHARED)}
-    assert declaring == {"oval_ros/nodes/shared_params.py"}
+    assert declaring == {"oval_ros/node_kit/shared_params.py"}
 
 
 @pytest.mark.parametrize("module", NODE_MODULES)

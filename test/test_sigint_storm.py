@@ -13,7 +13,7 @@ from pathlib import Path
 from conftest import Probe, executable
 from oval_interfaces.srv import QueryMemory
 
-from oval_ros.mission.sigint_storm import NODES, run_storm
+from oval_testing.sigint_storm import NODES, run_storm
 
 ROUNDS = 6  # 36 interruptions, about 30 s; benchmarks/sigint_storm.py runs 100 per node
 

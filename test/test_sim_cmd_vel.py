@@ -11,7 +11,7 @@ import pytest
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from oval_interfaces.srv import SimReset, SimStep
+from oval_interfaces.srv import ExecuteAction, SimReset
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
@@ -108,10 +108,11 @@ def test_cmd_vel_drives_odom_and_the_camera_streams(processes: Processes, probe:
                                    qos.SENSOR_SUB_RELIABLE)
     cmd = probe.node.create_publisher(Twist, "cmd_vel", qos.COMMANDS)
     reset = probe.node.create_client(SimReset, "sim/reset")
-    step = probe.node.create_client(SimStep, "sim/step")
+    step = probe.node.create_client(ExecuteAction, "sim/step")
 
     # sim/step is refused in this mode, with the reason
-    refused = probe.call(step, SimStep.Request(action=SimStep.Request.MOVE_FORWARD), 60)
+    forward = ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD)
+    refused = probe.call(step, forward, 60)
     assert not refused.success and "cmd_vel mode" in refused.message, refused.message
 
     def reset_to_start() -> int:

@@ -10,7 +10,7 @@ import pytest
 from conftest import Probe, Processes, executable
 from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detections
-from oval_interfaces.srv import EvaluateStop, SimReset, SimStep
+from oval_interfaces.srv import EvaluateStop, ExecuteAction, SimReset
 from sensor_msgs.msg import CameraInfo, Image
 
 from oval_ros import qos
@@ -39,25 +39,25 @@ def test_step_publishes_consistent_frames(sim_graph: Processes, probe: Probe) ->
     info = latest(probe, CameraInfo, "camera/camera_info")
     pose = latest(probe, PoseStamped, "pose")
     dets = latest(probe, Detections, "detections")
-    step = probe.node.create_client(SimStep, "sim/step")
+    step = probe.node.create_client(ExecuteAction, "sim/step")
     # The labeller is up and subscribed before any frame we look at is published.
     def labeller_up() -> bool:
         return (probe.node.count_publishers("detections") > 0
                 and probe.node.count_subscribers("camera/segmentation/image_raw") > 0)
     assert probe.wait(labeller_up, 90)
 
-    first = probe.call(step, SimStep.Request(action=SimStep.Request.STOP), timeout=60)
+    first = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.STOP), timeout=60)
     assert first.success
     x0, y0 = first.pose.position.x, first.pose.position.y
     # Turn until forward is free, then move: the pose must advance by 0.25 m.
     for _ in range(12):
-        moved = probe.call(step, SimStep.Request(action=SimStep.Request.MOVE_FORWARD))
+        moved = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD))
         if not moved.collided:
             break
-        probe.call(step, SimStep.Request(action=SimStep.Request.TURN_LEFT))
+        probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
     assert not moved.collided
     x1, y1 = moved.pose.position.x, moved.pose.position.y
-    turned = probe.call(step, SimStep.Request(action=SimStep.Request.TURN_LEFT))
+    turned = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
     assert turned.success and turned.step_count == moved.step_count + 1
     assert (turned.pose.position.x, turned.pose.position.y) == (x1, y1)
     yaw = lambda q: 2 * math.atan2(q.z, q.w)  # noqa: E731
@@ -87,10 +87,10 @@ def test_step_publishes_consistent_frames(sim_graph: Processes, probe: Probe) ->
 def test_bad_requests_are_refused_without_state_change(
     sim_graph: Processes, probe: Probe
 ) -> None:
-    step = probe.node.create_client(SimStep, "sim/step")
+    step = probe.node.create_client(ExecuteAction, "sim/step")
     reset = probe.node.create_client(SimReset, "sim/reset")
-    before = probe.call(step, SimStep.Request(action=SimStep.Request.STOP), timeout=60)
-    bad = probe.call(step, SimStep.Request(action=77))
+    before = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.STOP), timeout=60)
+    bad = probe.call(step, ExecuteAction.Request(action=77))
     assert not bad.success and "unknown action" in bad.message
     refused = probe.call(reset, SimReset.Request(episode_file="/nonexistent.json",
                                                  episode_id="x"))
@@ -98,7 +98,7 @@ def test_bad_requests_are_refused_without_state_change(
     in_wall = probe.call(reset, SimReset.Request(world_seed=4, use_start=True,
                                                  start_x=-50.0, start_y=0.0))
     assert not in_wall.success
-    after = probe.call(step, SimStep.Request(action=SimStep.Request.STOP))
+    after = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.STOP))
     assert after.pose == before.pose and after.step_count == before.step_count + 1
     evaluate = probe.node.create_client(EvaluateStop, "evaluation/evaluate_stop")
     unknown = probe.call(evaluate, EvaluateStop.Request(category="spaceship"))
@@ -111,12 +111,13 @@ def test_step_before_reset_and_absurd_resolution_are_refused(
 ) -> None:
     processes.start([executable("sim_bridge"), "--ros-args", "-p", "load_on_start:=false"],
                     "idle_sim")
-    step = probe.node.create_client(SimStep, "sim/step")
-    refused = probe.call(step, SimStep.Request(action=SimStep.Request.MOVE_FORWARD), 60)
+    step = probe.node.create_client(ExecuteAction, "sim/step")
+    forward = ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD)
+    refused = probe.call(step, forward, 60)
     assert not refused.success and "reset" in refused.message
     reset = probe.node.create_client(SimReset, "sim/reset")
     assert probe.call(reset, SimReset.Request(world_seed=4)).success
-    assert probe.call(step, SimStep.Request(action=SimStep.Request.TURN_LEFT)).success
+    assert probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT)).success
     absurd = processes.start([executable("sim_bridge"), "--ros-args", "-p", "width:=100000"],
                              "absurd_sim")
     assert absurd.wait(timeout=60) != 0

@@ -19,7 +19,9 @@ uint32 candidates_tried
 uint32 frontiers_tried
 # True when the goal was reached through an entry already in memory when it was requested.
 bool memory_used
-# "", "stopped", "cancelled", "step_budget_exhausted", "no_candidates"; set with STATE_DONE.
+# "" until the goal ends; with STATE_DONE how it ended (GoalOutcome of
+# oval_ros.navigation.goal_runner): "stopped", "cancelled", "step_budget_exhausted" or "error"
+# (message says why).
 string outcome
 string message
 # What the goal was understood as, once the memory node resolved it: the resolved goal first,

@@ -12,7 +12,7 @@ from oval_ros.mapping.frontiers import (
 from oval_ros.mapping.map_io import load_map, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.planner import (
-    Path,
+    PlannedPath,
     PlannerConfig,
     UnknownMode,
     distance_field,
@@ -38,8 +38,8 @@ __all__ = [
     "ObstacleMap",
     "ObstacleMapConfig",
     "OccupancyExport",
-    "Path",
     "PathFollower",
+    "PlannedPath",
     "PlannerConfig",
     "ScoringConfig",
     "TriedFrontiers",

@@ -11,7 +11,13 @@ import numpy as np
 from oval_ros.actions import FORWARD_STEP_M, Action
 from oval_ros.geometry import wrap_angle
 from oval_ros.mapping.obstacle_map import ObstacleMap
-from oval_ros.mapping.planner import Path, PlannerConfig, cell_costs, plan_path, segment_clear
+from oval_ros.mapping.planner import (
+    PlannedPath,
+    PlannerConfig,
+    cell_costs,
+    plan_path,
+    segment_clear,
+)
 
 
 class FollowStatus(Enum):
@@ -41,7 +47,7 @@ class PathFollower:
     def __init__(self, config: FollowerConfig | None = None) -> None:
         self.config = config or FollowerConfig()
         self.status = FollowStatus.IDLE
-        self.path: Path | None = None
+        self.path: PlannedPath | None = None
         self.replans = 0
         self._index = 1
         self._goal: tuple[float, float, float | None] | None = None

@@ -37,7 +37,7 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
-class Path:
+class PlannedPath:
     """Waypoints from start to goal in the map frame (N, 2), their global cells (N, 2) as
     (ix, iy), and the length of the polyline in metres."""
 
@@ -233,7 +233,7 @@ def goal_region(omap: ObstacleMap, target_xy: tuple[float, float], radius: float
 def _path_from_field(
     field: DistanceField, goal_cell: tuple[int, int], end_xy: FloatArray | None,
     cfg: PlannerConfig,
-) -> Path | None:
+) -> PlannedPath | None:
     cells = field.cell_path(*goal_cell)
     if not cells:
         return None
@@ -251,7 +251,7 @@ def _path_from_field(
         pts = smooth_path(field.cost, pts)
     ox, oy = omap.grid.origin
     world = pts * omap.resolution + np.array([ox, oy])
-    return Path(world, omap.grid.world_to_cell(world), path_length(world))
+    return PlannedPath(world, omap.grid.world_to_cell(world), path_length(world))
 
 
 def plan_path(
@@ -261,7 +261,7 @@ def plan_path(
     cfg: PlannerConfig | None = None,
     goal_radius: float | None = None,
     field: DistanceField | None = None,
-) -> Path | None:
+) -> PlannedPath | None:
     """Shortest path from start to the goal point, or, with ``goal_radius``, to the
     nearest (by path) navigable cell within that radius of the goal (for goals that are
     obstacles themselves). None when unreachable. A field from the same start and map

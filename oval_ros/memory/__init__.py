@@ -8,10 +8,10 @@ Modules: ``preprocess`` (label validation, normalisation, junk filter), ``descri
 
 from oval_ros.memory.entry import EntryConfig, MemoryEntry
 from oval_ros.memory.query import QueryResult
-from oval_ros.memory.store import Action, MemoryConfig, MemoryStore, Outcome
+from oval_ros.memory.store import DetectionFate, Fate, MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import SynonymProvider, SynonymResult
 
 __all__ = [
-    "Action", "EntryConfig", "MemoryConfig", "MemoryEntry", "MemoryStore", "Outcome",
+    "DetectionFate", "EntryConfig", "Fate", "MemoryConfig", "MemoryEntry", "MemoryStore",
     "QueryResult", "SynonymProvider", "SynonymResult",
 ]

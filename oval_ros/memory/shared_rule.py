@@ -5,7 +5,7 @@ entries (:mod:`oval_ros.navigation.world_view`) and applies a failed verificatio
 the memory node does: which entries are candidates (``min_share``), how they rank
 (``share_step``) and what a rejection leaves (``rejection_factor``) must be the memory
 node's exactly, or the two disagree about the candidates. Defined here once; both nodes
-declare them with :func:`oval_ros.nodes.shared_params.declare_shared_rule`.
+declare them with :func:`oval_ros.node_kit.shared_params.declare_shared_rule`.
 """
 
 from __future__ import annotations

@@ -111,7 +111,7 @@ class Frame:
     t_map_optical: FloatArray
 
 
-class Action(Enum):
+class Fate(Enum):
     """What became of one detection."""
 
     INSERTED = "inserted"
@@ -120,10 +120,10 @@ class Action(Enum):
 
 
 @dataclass(frozen=True)
-class Outcome:
+class DetectionFate:
     """One detection's fate: the entry it created or merged into (None if dropped)."""
 
-    action: Action
+    fate: Fate
     entry_id: int | None
     reason: str
 
@@ -315,7 +315,7 @@ class MemoryStore:
         t_map_optical: FloatArray,
         detections: Sequence[Detection],
         stamp: float,
-    ) -> list[Outcome]:
+    ) -> list[DetectionFate]:
         """Insert or merge each detection of one frame; one outcome per detection."""
         height, width = depth.shape
         if rgb.shape[:2] != (height, width) or (intrinsics.width, intrinsics.height) != (
@@ -330,7 +330,7 @@ class MemoryStore:
             new = self._observation(rgb, depth, intrinsics, t_map_optical, det, stamp)
             if isinstance(new, str):
                 self.dropped[new] += 1
-                outcomes.append(Outcome(Action.DROPPED, None, new))
+                outcomes.append(DetectionFate(Fate.DROPPED, None, new))
                 continue
             if scene_hist is None:
                 scene_hist = hsv_histogram(rgb, self.config.descriptors.hist_bins)
@@ -386,7 +386,7 @@ class MemoryStore:
             extent_views=0 if geometry.truncated else 1, position_weight=weight,
         )
 
-    def _insert_or_merge(self, new: MemoryEntry, touched: set[int], frame: Frame) -> Outcome:
+    def _insert_or_merge(self, new: MemoryEntry, touched: set[int], frame: Frame) -> DetectionFate:
         if self.config.association.mode is AssociationMode.PAPER:
             return self._paper_association(new, touched)
         return self._instance_association(new, touched, frame)
@@ -427,7 +427,7 @@ class MemoryStore:
                 if i != new.id and not (self.config.exclude_same_frame and i in touched)]
 
     def _instance_association(self, new: MemoryEntry, touched: set[int], frame: Frame
-                              ) -> Outcome:
+                              ) -> DetectionFate:
         """Label-free association (module docstring): the best entry within its gate,
         else feature matching among those within the band, else a new entry."""
         best: tuple[float, int, MemoryEntry] | None = None
@@ -481,7 +481,7 @@ class MemoryStore:
             self._index.add(stored.id, label)
         return absorbed
 
-    def _paper_association(self, new: MemoryEntry, touched: set[int]) -> Outcome:
+    def _paper_association(self, new: MemoryEntry, touched: set[int]) -> DetectionFate:
         """The paper's rule: S_m screening among entries with the same top label."""
         mcfg = self.config.match
         ids = [i for i in self._index.ids_by_label.get(new.label, set())
@@ -512,16 +512,16 @@ class MemoryStore:
             best_count = max(best_count, count)
         return self._insert(new, f"S_m {best_score:.3f} ambiguous, {best_count} matches")
 
-    def _insert(self, new: MemoryEntry, reason: str) -> Outcome:
+    def _insert(self, new: MemoryEntry, reason: str) -> DetectionFate:
         new.id = self._next_id
         self._next_id += 1
         if self.db:
             self.db.insert(new)
         self._add(new)
-        return Outcome(Action.INSERTED, new.id, reason)
+        return DetectionFate(Fate.INSERTED, new.id, reason)
 
     def _merge(self, stored: MemoryEntry, new: MemoryEntry, reason: str,
-               touched: set[int] | None = None, frame: Frame | None = None) -> Outcome:
+               touched: set[int] | None = None, frame: Frame | None = None) -> DetectionFate:
         before = stored.crops_total
         old_labels = set(stored.labels)
         merge_entry(stored, new, self.config.entry, self.config.evidence, self.concepts)
@@ -536,4 +536,4 @@ class MemoryStore:
         self._place(stored)
         if self.db:
             self.db.update(stored, stored.crops_total - before)
-        return Outcome(Action.MERGED, stored.id, reason)
+        return DetectionFate(Fate.MERGED, stored.id, reason)

@@ -347,7 +347,7 @@ class RunnerConfig:
             raise ValueError("timeouts must be > 0 s")
 
 
-class Outcome(Enum):
+class GoalOutcome(Enum):
     """How a goal ended (the strings travel in NavigationStatus.outcome)."""
 
     STOPPED = "stopped"
@@ -398,7 +398,7 @@ class SendAction:
 class Finish:
     """The goal is over."""
 
-    outcome: Outcome
+    outcome: GoalOutcome
     message: str
 
 
@@ -447,7 +447,7 @@ class GoalRunner:
         self.terms: list[str] = []
         self.term_sources: list[str] = []
         self.known = False
-        self.outcome: Outcome | None = None
+        self.outcome: GoalOutcome | None = None
         self.message = ""
         self._phase = _Phase.WAITING_FOR_QUERY_SERVICE
         self._deadline = now + config.start_timeout
@@ -514,14 +514,14 @@ class GoalRunner:
         if self._phase is _Phase.DONE:
             return None
         if self._cancel:
-            return self._finish(Outcome.CANCELLED, "cancelled by request")
+            return self._finish(GoalOutcome.CANCELLED, "cancelled by request")
         if self._phase is _Phase.WAITING_FOR_QUERY_SERVICE:
             if query_ready:
                 self._phase, self._deadline = _Phase.QUERYING, now + self.config.step_timeout
                 self._retry_at = now + self.config.query_retry
                 return SendQuery(self.text, self.synonyms)
             if now > self._deadline:
-                return self._finish(Outcome.ERROR, "memory/query is not available")
+                return self._finish(GoalOutcome.ERROR, "memory/query is not available")
             return None
         if self._phase in (_Phase.QUERYING, _Phase.ACTING):
             return self._on_answer(now)
@@ -537,14 +537,14 @@ class GoalRunner:
             if now > self._deadline:
                 what = ("memory/query" if self._phase is _Phase.QUERYING
                         else self._action_service)
-                return self._finish(Outcome.ERROR, f"no answer from {what} in time")
+                return self._finish(GoalOutcome.ERROR, f"no answer from {what} in time")
             if now >= self._retry_at:
                 return self._retry(now)
             return None
         if isinstance(answer, QueryAnswer):
             return self._on_terms(answer, now)
         if not answer.success:
-            return self._finish(Outcome.ERROR, f"{self._action_service} refused: "
+            return self._finish(GoalOutcome.ERROR, f"{self._action_service} refused: "
                                 f"{answer.message}")
         if self._counted:  # a STOP that only fetched a frame keeps the collision flag
             self._collided = answer.collided
@@ -570,9 +570,9 @@ class GoalRunner:
 
     def _on_terms(self, answer: QueryAnswer, now: float) -> Command | None:
         if not answer.success:
-            return self._finish(Outcome.ERROR, f"memory refused the goal: {answer.message}")
+            return self._finish(GoalOutcome.ERROR, f"memory refused the goal: {answer.message}")
         if not answer.terms or not answer.terms[0]:
-            return self._finish(Outcome.ERROR, "memory answered no terms for the goal")
+            return self._finish(GoalOutcome.ERROR, "memory answered no terms for the goal")
         self._reporter.info(f"goal {self.goal_id}: {answer.message}")
         self.terms, self.term_sources = list(answer.terms), list(answer.term_sources)
         self.known = UNKNOWN_GOAL not in answer.message
@@ -601,7 +601,7 @@ class GoalRunner:
             if now < self._deadline:
                 return None
             if frames.camera is None:
-                return self._finish(Outcome.ERROR, "no valid camera/camera_info received")
+                return self._finish(GoalOutcome.ERROR, "no valid camera/camera_info received")
             if not frames.complete(stamp):
                 newer = frames.next_complete_after(stamp)
                 if newer is None and not self._refetched:
@@ -612,7 +612,7 @@ class GoalRunner:
                                         "newer; fetching a fresh one with a STOP")
                     return self._send(Action.STOP, now, counted=False)
                 if newer is None:
-                    return self._finish(Outcome.ERROR, f"frame {_s(stamp)} never arrived; "
+                    return self._finish(GoalOutcome.ERROR, f"frame {_s(stamp)} never arrived; "
                                         "are the camera, auto_labeller, mapping and memory "
                                         "running?")
                 self._reporter.drop("lost_frame", f"frame {_s(stamp)} lost; using "
@@ -635,8 +635,9 @@ class GoalRunner:
         if action is None or action is Action.STOP:
             outcome = self.run.outcome
             if outcome is not None and outcome.stopped:
-                return self._finish(Outcome.STOPPED, f"STOP ({outcome.reason.value})")
-            return self._finish(Outcome.STEP_BUDGET_EXHAUSTED, "no STOP within the step budget")
+                return self._finish(GoalOutcome.STOPPED, f"STOP ({outcome.reason.value})")
+            return self._finish(GoalOutcome.STEP_BUDGET_EXHAUSTED,
+                                "no STOP within the step budget")
         return self._send(action, now)
 
     def _send(self, action: Action, now: float, counted: bool = True) -> SendAction:
@@ -656,6 +657,6 @@ class GoalRunner:
             self._reporter.info(f"goal {self.goal_id}: {describe(result)}")
         self._verifications_reported = len(agent.verifications)
 
-    def _finish(self, outcome: Outcome, message: str) -> Finish:
+    def _finish(self, outcome: GoalOutcome, message: str) -> Finish:
         self._phase, self.outcome, self.message = _Phase.DONE, outcome, message
         return Finish(outcome, message)

@@ -1,10 +1,11 @@
 """``base_controller`` node: the discrete-action step service on a velocity-driven base.
 
-Serves ``base_controller/execute`` with the simulator's ``oval_interfaces/srv/SimStep``
-type, so the navigation node can drive a real base (``cmd_vel`` in, ``odom`` out, plus a
-depth camera) exactly as it drives ``sim/step``. Each request runs one action closed-loop
-on odometry (:class:`oval_ros.base.controller.BaseController`), with a depth safety
-corridor ahead (:func:`oval_ros.base.clearance.forward_clearance`).
+Serves ``base_controller/execute`` with ``oval_interfaces/srv/ExecuteAction``, the type the
+simulator's ``sim/step`` serves too, so the navigation node can drive a real base
+(``cmd_vel`` in, ``odom`` out, plus a depth camera) exactly as it drives ``sim/step``.
+Each request runs one action closed-loop on odometry
+(:class:`oval_ros.base.controller.BaseController`), with a depth safety corridor ahead
+(:func:`oval_ros.base.clearance.forward_clearance`).
 
 The answer:
 - ``success``: the action ran (DONE, or BLOCKED by an obstacle or a stall) and a depth frame
@@ -39,7 +40,7 @@ from enum import Enum
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, Twist
 from nav_msgs.msg import Odometry
-from oval_interfaces.srv import SimStep
+from oval_interfaces.srv import ExecuteAction
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -57,9 +58,9 @@ from oval_ros.base.controller import (
     is_at_rest,
 )
 from oval_ros.geometry import CameraIntrinsics, yaw_of
-from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.stamp_params import declare_stamp_guard
+from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.stamp_params import declare_stamp_guard
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -82,7 +83,7 @@ class Phase(Enum):
 
 
 @dataclass
-class Outcome:
+class ActionReply:
     """What a finished request answers."""
 
     success: bool
@@ -221,7 +222,7 @@ class BaseControllerNode(Node):
                                  guard_callback(self.drops, "camera_info", self._on_info),
                                  qos.SENSOR_SUB, callback_group=io_group)
         self.create_timer(self.config.period, self._on_tick, callback_group=io_group)
-        self.create_service(SimStep, "base_controller/execute", self._on_execute,
+        self.create_service(ExecuteAction, "base_controller/execute", self._on_execute,
                             callback_group=ReentrantCallbackGroup())
         self.get_logger().info(
             f"base_controller ready: {self.config.control_rate:.0f} Hz, safety distance "
@@ -310,10 +311,10 @@ class BaseControllerNode(Node):
 
     # -- service ----------------------------------------------------------------------
     async def _on_execute(
-        self, request: SimStep.Request, response: SimStep.Response
-    ) -> SimStep.Response:
+        self, request: ExecuteAction.Request, response: ExecuteAction.Response
+    ) -> ExecuteAction.Response:
         if self._run is not None:
-            self._answer(response, Outcome(False, "busy: another action is running"))
+            self._answer(response, ActionReply(False, "busy: another action is running"))
             return response
         try:
             outcome = await self._execute(request.action)
@@ -321,16 +322,16 @@ class BaseControllerNode(Node):
             self.get_logger().error(f"execute failed: {err!r}")
             self._run = None
             self._publish(0.0, 0.0)
-            outcome = Outcome(False, f"internal error: {err}")
+            outcome = ActionReply(False, f"internal error: {err}")
         self._answer(response, outcome)
         return response
 
-    async def _execute(self, action: int) -> Outcome:
+    async def _execute(self, action: int) -> ActionReply:
         now = self._now()
         odom = self._odom[-1] if self._odom else None
         if odom is None:
             self._publish(0.0, 0.0)
-            return Outcome(False, "no odometry received on 'odom'")
+            return ActionReply(False, "no odometry received on 'odom'")
         pose = odom.pose
         first = self.controller.begin(action, pose, now, odom.stamp,
                                       self._current_clearance(now, pose))
@@ -338,15 +339,15 @@ class BaseControllerNode(Node):
         if first.terminal:
             self._publish(0.0, 0.0)
             if first.state not in (ControlState.DONE, ControlState.BLOCKED):
-                return Outcome(False, first.message)
+                return ActionReply(False, first.message)
             run = Run(future, Phase.SETTLING, now, result=first)
         else:
             run = Run(future, Phase.DRIVING, now)
         self._run = run
-        outcome: Outcome = await future
+        outcome: ActionReply = await future
         return outcome
 
-    def _answer(self, response: SimStep.Response, outcome: Outcome) -> None:
+    def _answer(self, response: ExecuteAction.Response, outcome: ActionReply) -> None:
         if outcome.success:
             self.step_count += 1
         response.success = outcome.success
@@ -369,7 +370,7 @@ class BaseControllerNode(Node):
         except Exception as err:  # any bug here must still stop the base
             self.get_logger().error(f"control loop failed: {err!r}")
             self._publish(0.0, 0.0)
-            self._finish(run, Outcome(False, f"internal error: {err}"))
+            self._finish(run, ActionReply(False, f"internal error: {err}"))
 
     def _advance(self, run: Run, now: float) -> None:
         if run.phase is Phase.DRIVING:
@@ -380,7 +381,7 @@ class BaseControllerNode(Node):
             if not command.terminal:
                 return
             if command.state not in (ControlState.DONE, ControlState.BLOCKED):
-                self._finish(run, Outcome(False, command.message))
+                self._finish(run, ActionReply(False, command.message))
                 return
             run.result, run.phase, run.since = command, Phase.SETTLING, now
             return
@@ -391,18 +392,18 @@ class BaseControllerNode(Node):
             if fresh and is_at_rest(samples, self.config):
                 run.phase, run.since, run.rest_stamp = Phase.WAITING_FRAME, now, samples[-1][0]
             elif now - run.since > self._settle_timeout:
-                self._finish(run, Outcome(False, "the base did not come to rest within "
+                self._finish(run, ActionReply(False, "the base did not come to rest within "
                                           f"{self._settle_timeout:.1f} s"))
             return
         assert run.result is not None
         if run.frame_stamp is not None:
             blocked = run.result.state is ControlState.BLOCKED
-            self._finish(run, Outcome(True, run.result.message, blocked, run.frame_stamp))
+            self._finish(run, ActionReply(True, run.result.message, blocked, run.frame_stamp))
         elif now - run.since > self._frame_timeout:
-            self._finish(run, Outcome(False, f"{run.result.message}, but no depth frame came "
+            self._finish(run, ActionReply(False, f"{run.result.message}, but no depth frame came "
                                       f"within {self._frame_timeout:.1f} s of rest"))
 
-    def _finish(self, run: Run, outcome: Outcome) -> None:
+    def _finish(self, run: Run, outcome: ActionReply) -> None:
         self._run = None
         if not outcome.success:
             self.get_logger().warn(f"action failed: {outcome.message}")
@@ -419,7 +420,7 @@ class BaseControllerNode(Node):
         wait (briefly) until the driver has it."""
         run = self._run
         if run is not None:
-            self._finish(run, Outcome(False, "base_controller is shutting down"))
+            self._finish(run, ActionReply(False, "base_controller is shutting down"))
         try:
             self._publish(0.0, 0.0)
             self._pub_cmd.wait_for_all_acked(Duration(seconds=1.0))

@@ -57,9 +57,9 @@ from oval_ros.localisation.pose_track import (
     Status,
     TrackConfig,
 )
-from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.stamp_params import declare_max_future
+from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
     matrix_to_pose,

@@ -24,16 +24,16 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
 from oval_ros import qos
-from oval_ros.nodes.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
 from oval_ros.perception.backends import Detector, DetectorConfig
 from oval_ros.perception.boxes import DetectorReplyError, ParsedReply
 from oval_ros.perception.prompts import LEXICON, expand_vocabulary, goal_terms, prompt_list
-from oval_ros.perception.scheduler import Outcome, RequestScheduler
+from oval_ros.perception.scheduler import FinishedJob, RequestScheduler
 from oval_ros.ros_convert import MAX_IMAGE_SIDE, ConversionError, color_to_rgb, detections_to_msg
 
 
 @dataclass(frozen=True)
-class Frame:
+class DetectionJob:
     """One colour frame waiting for (or in) a request, with the prompts of its time."""
 
     header: Header
@@ -86,12 +86,13 @@ class DetectorNode(Node):
         self.drops = DropCounter(self)
         self._prompts = prompt_list((), self._vocabulary)
         self._goal: tuple[str, ...] = ()
-        self._results: queue.SimpleQueue[Outcome[Frame, ParsedReply]] = queue.SimpleQueue()
+        self._results: queue.SimpleQueue[FinishedJob[DetectionJob, ParsedReply]] = (
+            queue.SimpleQueue())
         self._pub = self.create_publisher(Detections, "detections", qos.SENSOR_PUB)
         # The worker thread hands results over; the executor publishes them.
         self._wake = self.create_guard_condition(
             guard_callback(self.drops, "detector results", self._publish_results))
-        self._scheduler: RequestScheduler[Frame, ParsedReply] = RequestScheduler(
+        self._scheduler: RequestScheduler[DetectionJob, ParsedReply] = RequestScheduler(
             lambda frame: self._detector.detect(frame.rgb, frame.prompts), self._hand_over,
             min_period)
         self.create_subscription(Image, "camera/color/image_raw", guard_callback(
@@ -123,9 +124,9 @@ class DetectorNode(Node):
         if not self._prompts:
             self.drops.drop("no_prompts", "no vocabulary and no active goal: nothing to ask")
             return
-        self._scheduler.submit(Frame(msg.header, rgb, self._prompts))
+        self._scheduler.submit(DetectionJob(msg.header, rgb, self._prompts))
 
-    def _hand_over(self, outcome: Outcome[Frame, ParsedReply]) -> None:
+    def _hand_over(self, outcome: FinishedJob[DetectionJob, ParsedReply]) -> None:
         """On the worker thread: queue the outcome and wake the executor."""
         self._results.put(outcome)
         self._wake.trigger()

@@ -27,15 +27,15 @@ from oval_ros.mapping.frontiers import FrontierConfig, extract_frontiers
 from oval_ros.mapping.grid import GridLimitError
 from oval_ros.mapping.map_io import MapFileError, MapLimits, load_map, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.nodes.common import (
+from oval_ros.node_kit.common import (
     DropCounter,
     declare,
     guard_callback,
     guard_service,
     run_node,
 )
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -111,7 +111,7 @@ class MappingNode(Node):
         self._pub_explored = self.create_publisher(OccupancyGrid, "explored_area", qos.LATCHED)
         self._pub_frontiers = self.create_publisher(FrontierArray, "frontiers", qos.LATCHED)
         self._pub_markers = self.create_publisher(MarkerArray, "frontier_markers", qos.LATCHED)
-        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # Every callback behind the last-resort guard (oval_ros.node_kit.common): what the
         # checks miss is counted and dropped (or answered as failed), the node keeps running.
         for stream, cls, topic in (("depth", Image, "camera/depth/image_raw"),
                                    ("info", CameraInfo, "camera/camera_info"),

@@ -40,16 +40,16 @@ from oval_ros.memory.matching import AssociationConfig, AssociationMode, MatchCo
 from oval_ros.memory.preprocess import LabelConfig
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
-from oval_ros.nodes.common import (
+from oval_ros.node_kit.common import (
     DropCounter,
     declare,
     guard_callback,
     guard_service,
     run_node,
 )
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.shared_params import declare_shared_rule
-from oval_ros.nodes.stamp_params import declare_stamp_guard, declare_sync_slop
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.shared_params import declare_shared_rule
+from oval_ros.node_kit.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     MAX_COORDINATE,
     ConversionError,
@@ -213,7 +213,7 @@ class MemoryNode(Node):
             "info": (CameraInfo, "camera/camera_info"),
             "pose": (PoseStamped, "camera/pose"),
         }
-        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # Every callback behind the last-resort guard (oval_ros.node_kit.common): what the
         # checks miss is counted and dropped (or answered as failed), the node keeps running.
         for stream, (cls, topic) in topics.items():
             self.create_subscription(cls, topic, guard_callback(

@@ -13,8 +13,8 @@ The goal's life and the frame synchronisation are :mod:`oval_ros.navigation.goal
 (no ROS): this node converts what arrives into it (detections, camera pose and image by
 stamp; map, frontiers and memory into the mirror world view), turns its commands into
 service calls — ``memory/query``, and the discrete actions through the service named by
-``action_service`` (SimStep type: ``sim/step`` of the simulator, default, or a real base's
-``base_controller/execute``) — and publishes status, feedback, result and markers. The
+``action_service`` (ExecuteAction: ``sim/step`` of the simulator, default, or a real
+base's ``base_controller/execute``) — and publishes status, feedback, result and markers. The
 runner is advanced after every input and answer (done-callbacks) and on a slow timer for
 its deadlines; nothing blocks an executor thread.
 
@@ -36,7 +36,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.action import FindObject
 from oval_interfaces.msg import Detections, FrontierArray, MemoryEntryArray, NavigationStatus
-from oval_interfaces.srv import QueryMemory, RejectMemoryEntry, RequestGoal, SimStep
+from oval_interfaces.srv import ExecuteAction, QueryMemory, RejectMemoryEntry, RequestGoal
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
@@ -82,16 +82,16 @@ from oval_ros.navigation.percept import TargetKind
 from oval_ros.navigation.verification import VerificationConfig
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.navigation.world_view import MirrorWorldView
-from oval_ros.nodes.common import (
+from oval_ros.node_kit.common import (
     DropCounter,
     declare,
     guard_callback,
     guard_service,
     run_node,
 )
-from oval_ros.nodes.robot_params import declare_robot
-from oval_ros.nodes.shared_params import declare_shared_rule
-from oval_ros.nodes.stamp_params import declare_max_future, declare_sync_slop
+from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.shared_params import declare_shared_rule
+from oval_ros.node_kit.stamp_params import declare_max_future, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -246,7 +246,7 @@ class NavigationNode(Node):
         loop = MutuallyExclusiveCallbackGroup()
         requests = MutuallyExclusiveCallbackGroup()
         sensor_qos = qos.sensor_subscription(self._reliable)
-        # Every callback behind the last-resort guard (oval_ros.nodes.common): what the
+        # Every callback behind the last-resort guard (oval_ros.node_kit.common): what the
         # checks miss is counted and dropped (or answered as failed), the node keeps running.
         inputs: list[tuple[type, str, Callable[[Any], None], Any]] = [
             (OccupancyGrid, "map", self._on_map, qos.LATCHED),
@@ -261,7 +261,7 @@ class NavigationNode(Node):
         for cls, topic, callback, profile in inputs:
             self.create_subscription(cls, topic, guard_callback(self.drops, topic, callback),
                                      profile, callback_group=loop)
-        self._step = self.create_client(SimStep, self._action_service, callback_group=loop)
+        self._step = self.create_client(ExecuteAction, self._action_service, callback_group=loop)
         self._query = self.create_client(QueryMemory, "memory/query", callback_group=loop)
         self._reject = self.create_client(RejectMemoryEntry, "memory/reject",
                                           callback_group=loop)
@@ -293,7 +293,7 @@ class NavigationNode(Node):
                              0, 2**31 - 1, read_only=True)
         self._max_goal_length = declare(d, "max_goal_length", 64, "longer goals are refused",
                                         1, 1024, read_only=True)
-        self._action_service = declare(d, "action_service", "sim/step", "SimStep-type "
+        self._action_service = declare(d, "action_service", "sim/step", "ExecuteAction-type "
                                        "service that executes discrete actions (sim/step, "
                                        "or a real base's base_controller/execute)",
                                        read_only=True)
@@ -581,7 +581,7 @@ class NavigationNode(Node):
             if goal.action is not None and not goal.action.done():
                 self._step.remove_pending_request(goal.action)  # lost: its answer is ignored
             future = goal.action = self._step.call_async(
-                SimStep.Request(action=int(command.action)))
+                ExecuteAction.Request(action=int(command.action)))
             future.add_done_callback(guard_callback(
                 self.drops, "action answer", partial(self._on_step_done, runner)))
             if command.counted:

@@ -24,7 +24,7 @@ Result = TypeVar("Result")
 
 
 @dataclass(frozen=True)
-class Outcome(Generic[Job, Result]):
+class FinishedJob(Generic[Job, Result]):
     """A finished request: its job, the result or the exception it raised, and how long
     it took (s)."""
 
@@ -48,7 +48,7 @@ class RequestScheduler(Generic[Job, Result]):
     """Runs ``work`` on the newest submitted job, one at a time, on its own thread."""
 
     def __init__(self, work: Callable[[Job], Result],
-                 deliver: Callable[[Outcome[Job, Result]], None], min_period: float = 0.0,
+                 deliver: Callable[[FinishedJob[Job, Result]], None], min_period: float = 0.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if not (math.isfinite(min_period) and min_period >= 0.0):
             raise ValueError(f"min_period {min_period!r} must be a finite number >= 0")
@@ -78,6 +78,14 @@ class RequestScheduler(Generic[Job, Result]):
             self._pending = [job]
             self._cond.notify_all()
             return replaced
+
+    def set_min_period(self, min_period: float) -> None:
+        """A new rate limit, from the next request start (ValueError below 0)."""
+        if not (math.isfinite(min_period) and min_period >= 0.0):
+            raise ValueError(f"min_period {min_period!r} must be a finite number >= 0")
+        with self._cond:
+            self._min_period = min_period
+            self._cond.notify_all()
 
     @property
     def in_flight(self) -> bool:
@@ -131,7 +139,7 @@ class RequestScheduler(Generic[Job, Result]):
                 result = self._work(job)
             except Exception as err:  # delivered to the caller, who counts and logs it
                 error = err
-            outcome = Outcome(job, result, error, self._clock() - started)
+            outcome = FinishedJob(job, result, error, self._clock() - started)
             with self._cond:
                 self._busy = False
                 self._failed += int(error is not None)

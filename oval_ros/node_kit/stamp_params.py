@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from oval_ros.nodes.common import declare
+from oval_ros.node_kit.common import declare
 from oval_ros.stamp_guard import StampGuardConfig
 
 # The core's defaults are the parameters' defaults.

@@ -28,7 +28,7 @@ from typing import Any
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from oval_interfaces.srv import SimStep
+from oval_interfaces.srv import ExecuteAction
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -39,10 +39,10 @@ from std_msgs.msg import Header
 from oval_ros import qos
 from oval_ros.base import render_depth
 from oval_ros.geometry import base_pose_matrix
-from oval_ros.mission.fuzz_graph import frame_messages
 from oval_ros.mission.graph import executable
 from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import intrinsics_to_camera_info, matrix_to_pose, numpy_to_image
+from oval_testing.fuzz_graph import frame_messages
 
 NODES = ("sim_bridge", "auto_labeller", "mapping", "memory", "navigation", "base_controller")
 # Seconds a node may take from SIGINT to exit before it counts as hung (the teardown
@@ -51,12 +51,12 @@ EXIT_LIMIT_S = 15.0
 FRAME_PERIOD_S = 0.1  # camera frames and the fake base's depth
 ODOM_PERIOD_S = 0.02
 # Every action the fake base is asked for turns or drives it, so a stop lands mid-motion.
-ACTIONS = (SimStep.Request.TURN_LEFT, SimStep.Request.MOVE_FORWARD,
-           SimStep.Request.TURN_RIGHT)
+ACTIONS = (ExecuteAction.Request.TURN_LEFT, ExecuteAction.Request.MOVE_FORWARD,
+           ExecuteAction.Request.TURN_RIGHT)
 
 
 @dataclass
-class Outcome:
+class Interruption:
     """One interrupted run of one node."""
 
     node: str
@@ -78,13 +78,13 @@ class Outcome:
 class StormReport:
     """Every run of a storm."""
 
-    outcomes: list[Outcome] = field(default_factory=list)
+    outcomes: list[Interruption] = field(default_factory=list)
 
-    def by_node(self) -> dict[str, list[Outcome]]:
+    def by_node(self) -> dict[str, list[Interruption]]:
         """The runs grouped by node, in NODES order."""
         return {n: [o for o in self.outcomes if o.node == n] for n in NODES}
 
-    def failures(self) -> list[Outcome]:
+    def failures(self) -> list[Interruption]:
         """Runs that did not end cleanly."""
         return [o for o in self.outcomes if not o.clean]
 
@@ -120,9 +120,9 @@ class _Run:
         if node == "base_controller":
             self._subscription = feeder.create_subscription(
                 Twist, f"{ns}/cmd_vel", self._on_cmd, qos.COMMANDS)
-            self._client = feeder.create_client(SimStep, f"{ns}/base_controller/execute")
+            self._client = feeder.create_client(ExecuteAction, f"{ns}/base_controller/execute")
         elif node == "sim_bridge":
-            self._client = feeder.create_client(SimStep, f"{ns}/sim/step")
+            self._client = feeder.create_client(ExecuteAction, f"{ns}/sim/step")
         with log.open("wb") as sink:
             self.proc = subprocess.Popen(
                 [command, "--ros-args", "-r", f"__ns:={ns}", *extra],
@@ -139,7 +139,8 @@ class _Run:
         if self._pending is not None and not self._pending.done():
             return
         if self._client.service_is_ready():
-            self._pending = self._client.call_async(SimStep.Request(action=rng.choice(ACTIONS)))
+            self._pending = self._client.call_async(
+                ExecuteAction.Request(action=rng.choice(ACTIONS)))
 
     def alive(self) -> bool:
         """Whether the process still runs."""
@@ -249,7 +250,7 @@ def run_storm(rounds: int, seed: int, window: tuple[float, float], log_dir: Path
             _drive_round(feeder, runs, rng)
             for run in runs:
                 text = run.log.read_text(errors="replace")
-                report.outcomes.append(Outcome(
+                report.outcomes.append(Interruption(
                     run.node, run.delay, None if run.hung else run.proc.returncode,
                     "Traceback" in text,
                     run.twists[-1] if run.twists else None, len(run.twists), run.log))

@@ -51,6 +51,7 @@ from oval_interfaces.msg import (
 from oval_interfaces.msg import MemoryEntry as MemoryEntryMsg
 from oval_interfaces.srv import (
     EvaluateStop,
+    ExecuteAction,
     MapFile,
     MemoryStore,
     QueryMemory,
@@ -58,7 +59,6 @@ from oval_interfaces.srv import (
     RemoveMemoryEntry,
     RequestGoal,
     SimReset,
-    SimStep,
 )
 from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient
@@ -75,12 +75,11 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from oval_ros import qos
-from oval_ros.fuzz import Fuzzer, FuzzLimits, Mutation, apply
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.mission.graph import executable
-from oval_ros.nodes.common import DROP_LOG_PERIOD_ENV
+from oval_ros.node_kit.common import DROP_LOG_PERIOD_ENV
 from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
     frontiers_to_msg,
@@ -91,6 +90,7 @@ from oval_ros.ros_convert import (
     occupancy_to_msg,
     stamp_to_ns,
 )
+from oval_testing.fuzz import Fuzzer, FuzzLimits, Mutation, apply
 from sim_bridge.episodes import (
     GENERATOR_VERSION,
     Dataset,
@@ -203,13 +203,13 @@ TOPIC_TYPES: dict[str, tuple[type, QoSProfile]] = {
     "odom": (Odometry, qos.SENSOR_PUB), "/drive/cmd_vel": (Twist, qos.COMMANDS),
 }
 SERVICE_TYPES: dict[str, Any] = {
-    "sim/step": SimStep, "sim/reset": SimReset, "evaluation/evaluate_stop": EvaluateStop,
+    "sim/step": ExecuteAction, "sim/reset": SimReset, "evaluation/evaluate_stop": EvaluateStop,
     "map/clear": Trigger, "map/save": MapFile, "map/load": MapFile,
     "memory/query": QueryMemory, "memory/remove": RemoveMemoryEntry,
     "memory/reject": RejectMemoryEntry, "memory/save": MemoryStore,
     "memory/load": MemoryStore, "memory/clear": MemoryStore,
     "navigation/request_goal": RequestGoal, "navigation/cancel": Trigger,
-    "base_controller/execute": SimStep,
+    "base_controller/execute": ExecuteAction,
 }
 
 
@@ -366,7 +366,7 @@ def request_message(name: str) -> Any:
         return FindObject.Goal(goal="cup")
     req = SERVICE_TYPES[name].Request()
     fields = {
-        "sim/step": {"action": SimStep.Request.TURN_LEFT},
+        "sim/step": {"action": ExecuteAction.Request.TURN_LEFT},
         "sim/reset": {"world_seed": WORLD_SEED},
         "evaluation/evaluate_stop": {"category": "cup"},
         "map/save": {"path": "fuzz_valid", "overwrite": True},
@@ -376,7 +376,7 @@ def request_message(name: str) -> Any:
         "memory/save": {"scene_key": "default"}, "memory/load": {"scene_key": "default"},
         "memory/clear": {"scene_key": "default"},
         "navigation/request_goal": {"goal": "cup"},
-        "base_controller/execute": {"action": SimStep.Request.TURN_LEFT},
+        "base_controller/execute": {"action": ExecuteAction.Request.TURN_LEFT},
     }.get(name, {})
     for key, value in fields.items():
         setattr(req, key, value)
@@ -856,7 +856,7 @@ class FuzzGraph:
             self._navigation_health(problems, self.deep if deep is None else deep, stale_ok)
         if "base_controller" in living:
             answer = self._check("base_controller/execute",
-                                 SimStep.Request(action=SimStep.Request.TURN_LEFT))
+                                 ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
             if answer is None or not answer.message:
                 problems["base_controller"] = f"base_controller/execute: {answer}"
         if "sim_drive" in living:
@@ -881,7 +881,8 @@ class FuzzGraph:
         waiting = {n: outputs[n] for n in names if n in outputs and n not in problems}
         stamps: list[int] = []
         for _ in range(FRAME_STEPS):
-            step = self._check("sim/step", SimStep.Request(action=SimStep.Request.TURN_LEFT))
+            step = self._check("sim/step",
+                               ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
             if step is None or not step.success:
                 problems["sim_bridge"] = f"sim/step: {step}"
                 for n in waiting:

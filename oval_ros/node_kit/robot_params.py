@@ -13,7 +13,7 @@ import math
 
 from rclpy.node import Node
 
-from oval_ros.nodes.common import declare
+from oval_ros.node_kit.common import declare
 from oval_ros.robot import (
     DEFAULT_ROBOT,
     CameraMount,

@@ -11,7 +11,7 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from oval_ros.memory.shared_rule import SharedRule
-from oval_ros.nodes.common import declare
+from oval_ros.node_kit.common import declare
 
 _SHARED = "; read-only, shared by memory and navigation (set both in a /**: section)"
 

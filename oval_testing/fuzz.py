@@ -5,7 +5,7 @@ A :class:`Fuzzer` turns a valid sample of an interface's type into a stream of
 ``"detections[0].score"``, ``"k[4]"``) that :func:`apply` writes into a fresh copy of the
 sample. Samples are duck-typed rosidl objects (``get_fields_and_field_types()``), so this
 module builds no message itself and needs no ROS context; the caller builds the samples
-(see :mod:`oval_ros.fuzz_graph`).
+(see :mod:`oval_testing.fuzz_graph`).
 
 Each type has hand-written families for what a careless or hostile publisher sends —
 NaN / inf / huge / negative numbers, tiny and huge resolutions and dimensions, data
@@ -914,7 +914,7 @@ class Interfaces:
     def families(self, type_name: str) -> list[Family]:
         """The hand-written families of a type (the generic one is always added)."""
         req: dict[str, list[Family]] = {
-            "oval_interfaces/srv/SimStep_Request": [_action_code_family],
+            "oval_interfaces/srv/ExecuteAction_Request": [_action_code_family],
             "oval_interfaces/srv/SimReset_Request": _reset_families(self.valid_dataset),
             "oval_interfaces/srv/EvaluateStop_Request": [
                 _string_field_family("category", "request.category")],

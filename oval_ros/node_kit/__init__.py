@@ -1,0 +1,1 @@
+"""Generic ROS helpers every node (the robot's and the simulator's) builds on."""
