@@ -91,3 +91,21 @@
     sync_slop: 0.03              # s; colour to depth, detections to colour (as navigation)
     max_detection_delay: 3.0     # s; a detector on a GPU box over Wi-Fi answers in 0.2-2 s
     max_buffered_frames: 100     # 3.3 s of 30 Hz frames, each with its colour and depth
+
+/**/camera_pose:
+  ros__parameters:
+    source: localisation         # odom + the localiser's pose (AMCL's /amcl_pose, remapped to
+                                 # localisation_pose); "odometry" for a run without a map
+    map_frame: map               # the localiser's fixed frame
+    odom_frame: odom             # the Create 3's odometry frame (REP 105)
+    base_frame: base_link
+    max_extrapolation: 0.05      # s; the Create 3 publishes odom at ~20 Hz: at most one period
+    reliable_sensors: false      # REP 2003: best effort
+
+/**/detector:
+  ros__parameters:
+    image_format: jpeg           # ~10x smaller than PNG over Wi-Fi to the model's machine
+    max_side: 640                # the OAK-D's 1280x800 colour is downscaled before sending
+    min_period: 0.2              # s; at most 5 requests a second (Wi-Fi and the GPU's share)
+    timeout: 5.0                 # s; a reply later than this is refused and counted
+    reliable_sensors: false      # REP 2003: best effort

@@ -160,16 +160,20 @@ def test_without_any_frame_a_stop_fetches_one_and_is_not_a_step() -> None:
     assert rig.runner.steps == 0 and len(rig.agent.percepts) == 1
 
 
-def test_lost_frame_uses_the_next_complete_newer_frame_after_the_timeout() -> None:
+def test_a_newer_complete_frame_supersedes_one_the_detector_skipped_at_once() -> None:
     rig = Rig([Action.MOVE_FORWARD, Action.STOP])
     rig.frame(100)
     assert rig.start() == SendAction(Action.MOVE_FORWARD)
     rig.answer(200)
-    rig.frames.add_pose(200 * MS, CameraPose(9.0, 0.0, 0.0, 0.0))  # its detections get lost
-    rig.frame(300, x=0.5)
-    assert rig.tick(0.9) is None, "still within sync_timeout"
-    assert isinstance(rig.tick(0.2), Finish)
-    assert rig.agent.percepts[-1].x == 0.5 and rig.log.reasons() == ["lost_frame"]
+    rig.frames.add_pose(200 * MS, CameraPose(9.0, 0.0, 0.0, 0.0))  # never gets detections
+    assert rig.tick(0.5) is None, "waits for frame 200 while nothing newer is complete"
+    rig.frames.add_pose(300 * MS, CameraPose(0.5, 0.0, 0.0, 0.0))
+    rig.frames.add_detections(300 * MS, [Detection("label300", 0.9, (0, 0, 10, 10))])
+    assert rig.tick() is None, "then waits for map, frontiers and memory of frame 300"
+    for name in PARTS:
+        rig.frames.add_part(name, 300 * MS)
+    assert isinstance(rig.tick(), Finish), "well within sync_timeout"
+    assert rig.agent.percepts[-1].x == 0.5 and rig.log.reasons() == ["skipped_frame"]
 
 
 def test_lost_frame_with_nothing_newer_fetches_one_then_ends_the_goal_in_an_error() -> None:

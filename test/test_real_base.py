@@ -39,6 +39,7 @@ from rclpy.parameter import parameter_value_to_python
 
 from oval_ros import qos
 from oval_ros.mission.client import MissionClient, MissionError
+from oval_ros.mission.graphs import NodeSpec, real_robot_graph, with_parameters
 
 WORLD_SEED = 4  # the default mission's world (oval_ros/mission/cli.py)
 GOALS = ("cup", "sofa")  # of the mission's goals; both succeed in its stepped-mode run
@@ -272,22 +273,30 @@ def test_real_robot_config_sets_only_declared_parameters(
 ) -> None:
     """config/real_robot.yaml: each node's section holds parameters that node declares, and
     the node takes their values (a misspelt key would be ignored silently); the ``/**:``
-    section (the robot) holds parameters every one of them declares."""
-    config = ROOT / "config" / "real_robot.yaml"
-    sections = yaml.safe_load(config.read_text())
-    nodes = ("base_controller", "mapping", "memory", "navigation")
-    assert sorted(sections) == ["/**", *(f"/**/{n}" for n in nodes)]
-    common = flatten(sections.pop("/**")["ros__parameters"])
-    assert common and all(k.startswith("robot.") for k in common), sorted(common)
-    for name in nodes:
-        extra = ["-p", f"db_path:={tmp_path / 'memory.sqlite'}"] if name == "memory" else []
-        processes.start([executable(name), "--ros-args", "--params-file", str(config),
-                         *extra], name)
-    for key, section in sections.items():
-        name = key.removeprefix("/**/")
-        shipped = {**common, **flatten(section["ros__parameters"])}
+    section (the robot) holds parameters every node that describes the robot declares."""
+    check_profile("real_robot.yaml", real_robot_graph(), processes, probe, tmp_path)
+
+
+def check_profile(file: str, graph: list[NodeSpec], processes: Processes, probe: Probe,
+                  tmp_path: Path) -> None:
+    """Start ``graph`` (each node with its own file, then ``file``) and check that every
+    key of ``file`` is a parameter its node declares and holds the file's value."""
+    sections = yaml.safe_load((ROOT / "config" / file).read_text())
+    names = [spec.name for spec in graph]
+    assert set(sections) <= {"/**", *(f"/**/{n}" for n in names)}, sorted(sections)
+    common = flatten(sections.pop("/**", {}).get("ros__parameters", {}))
+    assert all(k.startswith("robot.") for k in common), sorted(common)
+    for spec in graph:
+        extra = {"db_path": str(tmp_path / "memory.sqlite")} if spec.name == "memory" else {}
+        spec = with_parameters(spec, **extra)
+        processes.start([executable(spec.executable), *spec.ros_args(ROOT / "config")],
+                        spec.name)
+    for name in names:
+        section = sections.get(f"/**/{name}", {}).get("ros__parameters", {})
         lister = probe.node.create_client(ListParameters, f"/{name}/list_parameters")
         declared = set(probe.call(lister, ListParameters.Request(), 90.0).result.names)
+        robot = common if "robot.radius" in declared else {}
+        shipped = {**robot, **flatten(section)}
         assert set(shipped) <= declared, (name, set(shipped) - declared)
         getter = probe.node.create_client(GetParameters, f"/{name}/get_parameters")
         values = probe.call(getter, GetParameters.Request(names=list(shipped))).values

@@ -15,11 +15,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import yaml
 from conftest import ROOT, Probe, Processes, executable
-from rcl_interfaces.srv import GetParameters, ListParameters
-from rclpy.parameter import parameter_value_to_python
-from test_real_base import GROUP, WORLD_SEED, Goals, evaluate, tail
+from test_real_base import GROUP, WORLD_SEED, Goals, check_profile, evaluate, tail
 
 from oval_ros.mission.client import MissionClient
 from oval_ros.mission.graphs import rehearsal_graph, with_parameters
@@ -83,37 +80,5 @@ def test_rehearsal_config_sets_only_declared_parameters(
     processes: Processes, probe: Probe, tmp_path: Path
 ) -> None:
     """config/rehearsal.yaml: each node section holds parameters its node declares, and
-    every node of the graph takes the robot section's values."""
-    sections = yaml.safe_load((CONFIG / "rehearsal.yaml").read_text())
-    robot = flatten(sections["/**"]["ros__parameters"])
-    graph = {spec.name for spec in rehearsal_graph()}
-    node_sections = {k.removeprefix("/**/"): v["ros__parameters"]
-                     for k, v in sections.items() if k != "/**"}
-    assert set(node_sections) <= graph
-    for spec in rehearsal_graph():
-        extra = {"db_path": str(tmp_path / "memory.sqlite")} if spec.name == "memory" else {}
-        spec = with_parameters(spec, **extra)
-        processes.start([executable(spec.executable), *spec.ros_args(CONFIG)], spec.name)
-    for name in sorted(graph):
-        shipped = dict(node_sections.get(name, {}))
-        lister = probe.node.create_client(ListParameters, f"/{name}/list_parameters")
-        declared = set(probe.call(lister, ListParameters.Request(), 90.0).result.names)
-        assert set(shipped) <= declared, (name, set(shipped) - declared)
-        # The robot section reaches every node that describes the robot.
-        shipped.update({k: v for k, v in robot.items() if k in declared})
-        getter = probe.node.create_client(GetParameters, f"/{name}/get_parameters")
-        values = probe.call(getter, GetParameters.Request(names=list(shipped))).values
-        for param, value in zip(shipped, values, strict=True):
-            assert parameter_value_to_python(value) == pytest.approx(shipped[param]), (
-                name, param)
-
-
-def flatten(tree: dict[str, object], prefix: str = "") -> dict[str, object]:
-    """Nested YAML parameters -> dotted names."""
-    out: dict[str, object] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
+    every node that describes the robot takes the robot section's values."""
+    check_profile("rehearsal.yaml", rehearsal_graph(), processes, probe, tmp_path)

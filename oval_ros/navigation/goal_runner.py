@@ -24,9 +24,13 @@ action } until STOP or the step budget. Rules of the wait:
   and memory stamped at or after the frame.
 - **Late** (``sync_timeout`` passed, the frame is there, some of map / frontiers / memory
   are not): decide on what arrived (counted ``late_frame``).
-- **Lost** (``sync_timeout`` passed, the frame's detections or pose never came): use the
-  next complete newer frame (counted ``lost_frame``); none: a STOP (a no-op) fetches a fresh
-  frame, and if that one is lost too, the goal ends in an error.
+- **Skipped** (a newer frame has its detections and pose while this one has not): the
+  detector skipped it (busy, it takes the newest waiting frame) or it was lost; detections
+  and poses arrive in order, so it never will. Decide on the newer frame at once (counted
+  ``skipped_frame``): the robot has not moved since the answer.
+- **Lost** (``sync_timeout`` passed, the frame's detections or pose never came and nothing
+  newer did): a STOP (a no-op) fetches a fresh frame, and if that one is lost too, the goal
+  ends in an error.
 - **Never older than the last answer:** the stamp the last action's answer reported (or
   the frame decided on last, if newer) is a floor. Detections, poses and images stamped
   before it are refused (counted ``stale_frame``; ones taken while the action ran, between
@@ -597,27 +601,31 @@ class GoalRunner:
         stamp = self._want
         assert stamp is not None and self.run is not None
         frames = self.frames
+        newer = None if frames.complete(stamp) else frames.next_complete_after(stamp)
+        if newer is not None:
+            # Detections and poses arrive in order: a newer frame complete first means this
+            # one was skipped (a detector busy with an older frame takes the newest waiting
+            # one). The robot has not moved since the answer, so the newer frame is as good.
+            self._reporter.drop("skipped_frame", f"frame {_s(stamp)} has no detections and "
+                                f"{_s(newer)} has; deciding on {_s(newer)}")
+            self._sync_on(newer, now)
+            stamp = newer
         if not frames.ready(stamp):
             if now < self._deadline:
                 return None
             if frames.camera is None:
                 return self._finish(GoalOutcome.ERROR, "no valid camera/camera_info received")
-            if not frames.complete(stamp):
-                newer = frames.next_complete_after(stamp)
-                if newer is None and not self._refetched:
+            if not frames.complete(stamp):  # and nothing newer is (see above)
+                if not self._refetched:
                     # A camera drops frames and a restarted node loses some: ask for a
                     # fresh one (a STOP is a no-op) before giving up.
                     self._refetched = True
                     self._reporter.drop("lost_frame", f"frame {_s(stamp)} lost and none "
                                         "newer; fetching a fresh one with a STOP")
                     return self._send(Action.STOP, now, counted=False)
-                if newer is None:
-                    return self._finish(GoalOutcome.ERROR, f"frame {_s(stamp)} never arrived; "
-                                        "are the camera, auto_labeller, mapping and memory "
-                                        "running?")
-                self._reporter.drop("lost_frame", f"frame {_s(stamp)} lost; using "
-                                    f"{_s(newer)}")
-                stamp = newer
+                return self._finish(GoalOutcome.ERROR, f"frame {_s(stamp)} never arrived; "
+                                    "are the camera, the detector, mapping and memory "
+                                    "running?")
             behind = frames.behind(stamp)
             if behind:
                 self._reporter.drop("late_frame", f"{'/'.join(behind)} behind frame "
