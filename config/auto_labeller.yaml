@@ -1,6 +1,7 @@
 # Parameters of the simulated open-vocabulary auto-labeller.
 /**:
   ros__parameters:
+    # --- all read-only (fixed at start: each description says why) ---
     seed: 0                   # noise seed; each frame's noise is seeded by (seed, stamp)
     noise_scale: 1.0          # multiplier of every error rate (0 = perfect labeller)
     vocabulary_file: ""       # YAML of wordings per category ("" = the built-in one)

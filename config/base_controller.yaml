@@ -4,9 +4,13 @@
 # in a /**: section (config/real_robot.yaml). near_range defaults to robot.sensor.depth_min.
 /**:
   ros__parameters:
+    # --- read-only (fixed at start: each description says why) ---
+    control_rate: 20.0           # cmd_vel rate while an action runs (Hz)
+    max_future_stamp: 2.0        # odom / depth further ahead of the node clock: refused (s)
+    max_backwards_stamp: 1.0     # odom further back than the newest = driver restart (s)
+    # --- settable at runtime (validated), applied from the next action ---
     position_tolerance: 0.02     # forward step done this close (m)
     yaw_tolerance: 0.035         # turn done this close (rad, 2 deg)
-    control_rate: 20.0           # cmd_vel rate while an action runs (Hz)
     action_timeout: 10.0         # an action running longer fails (s)
     odom_timeout: 0.5            # older odometry stops the action (s)
     safety_distance: 0.30        # forward stops when the gap ahead of the front is smaller (m)
@@ -19,11 +23,11 @@
     rest_linear_speed: 0.01      # at rest below this measured speed (m/s)
     rest_angular_speed: 0.03     # at rest below this measured yaw rate (rad/s)
     stall_time: 2.0              # no progress this long while driving = blocked (s)
+    # --- settable at runtime (validated), applied from the next depth frame ---
     lateral_margin: 0.05         # corridor half-width beyond the radius (m)
     floor_margin: 0.05           # lower points are floor (m)
     depth_stride: 4              # use every n-th depth row and column
+    # --- settable at runtime (validated), applied at once ---
     depth_timeout: 0.5           # older depth leaves the clearance unknown: no forward (s)
     settle_timeout: 2.0          # the base must be at rest this long after stopping (s)
     frame_timeout: 2.0           # wait for a depth frame taken after rest (s)
-    max_future_stamp: 2.0        # odom / depth further ahead of the node clock: refused (s)
-    max_backwards_stamp: 1.0     # odom further back than the newest = driver restart (s)

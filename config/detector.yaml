@@ -5,6 +5,7 @@
 # publishes detections.
 /**:
   ros__parameters:
+    # --- read-only (fixed at start: each description says why) ---
     backend: "http"           # "http": the plain detection contract; "vlm": an
                               # OpenAI-compatible chat endpoint (e.g. Qwen2.5-VL on vLLM)
     url: "http://127.0.0.1:8080/detect"  # http: the URL posted to; vlm: the base URL
@@ -12,6 +13,8 @@
     model: ""                 # vlm: the model name sent (required there)
     api_key_env: "OVAL_DETECTOR_API_KEY"  # NAME of the environment variable holding a
                               # bearer key (never the key itself); unset or "" sends none
+    reliable_sensors: false   # true: reliable sensor subscriptions (reproducible runs)
+    # --- settable at runtime (validated), applied from the next request ---
     timeout: 5.0              # longest wait per socket operation (connect, read) (s)
     min_period: 0.0           # least time between two request starts (s); 0 = as fast as
                               # the server answers (still one request in flight at most)
@@ -24,7 +27,7 @@
                               # sent; Qwen2.5-VL), "normalized_1000" (Qwen2-VL), "normalized_1"
     default_score: 0.5        # vlm: score of a box the answer gives none (VLMs rarely do)
     max_detections: 100       # most boxes kept per frame (the best-scored; the rest counted)
+    # --- settable at runtime (validated), applied from the next frame ---
     vocabulary: ["lexicon:"]  # tagging prompts sent with every frame, after the goal's
                               # words; "lexicon:" = the concept names of the curated lexicon
                               # (oval_ros/data/lexicon.yaml); [""] = the goal's words only
-    reliable_sensors: false   # true: reliable sensor subscriptions (reproducible runs)

@@ -4,6 +4,7 @@
 # image size width / height defaults to robot.sensor.width / height.
 /**:
   ros__parameters:
+    # --- all read-only (fixed at start: each description says why) ---
     step_duration: 0.25       # stepped mode: sim time per action (s), published on /clock
     world_seed: 0             # world generated at start-up
     floor: 0                  # floor the robot starts on

@@ -2,6 +2,7 @@
 # rehearsal: sim_bridge with outputs: drivers). HTTP contract: sim_bridge/detection_server.py.
 /**:
   ros__parameters:
+    # --- all read-only (fixed at start: each description says why) ---
     port: 8765                # TCP port on 127.0.0.1 (0: any free port, logged at start)
     seed: 0                   # labeller noise seed; each frame's noise is seeded by (seed, stamp)
     noise_scale: 1.0          # multiplier of every labeller error rate (0 = perfect labeller)

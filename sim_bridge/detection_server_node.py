@@ -20,7 +20,8 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
-from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, guard_callback, run_node
+from oval_ros.node_kit.runtime_params import QOS_FIXED, check_declared, fixed
 from oval_ros.ros_convert import (
     ConversionError,
     color_to_rgb,
@@ -37,45 +38,50 @@ from sim_bridge.detection_server import (
 )
 from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load_vocabulary
 
+# Read-only: a rehearsal's labels and faults are seeded at start, so it can be repeated.
+PORT = "the HTTP server binds it at start"
+LABELLER = "the labeller's seeded noise streams are built with it at start"
+STORE = "the frame store is built with it at start"
+INJECTION = "the seeded fault injection is built with it at start"
+REPORT = "the report timer is made at start"
+
 
 class SimDetectionServer(Node):
     """Thin adapter around :class:`sim_bridge.detection_server.DetectionService`."""
 
     def __init__(self) -> None:
         super().__init__("sim_detection_server")
-        port = declare(self, "port", 8765, "TCP port on 127.0.0.1 (0: any free port, logged)",
-                       0, 65535, read_only=True)
-        seed = declare(self, "seed", 0, "labeller noise seed (per-frame streams)", 0,
-                       2**31 - 1, read_only=True)
-        noise = declare(self, "noise_scale", 1.0, "multiplier of every error rate (0 = "
-                        "perfect)", 0.0, 5.0, read_only=True)
-        vocab_file = declare(self, "vocabulary_file", "", "YAML vocabulary of wordings per "
-                             "category ('' = built-in)", read_only=True)
-        capacity = declare(self, "buffer_frames", 50, "recent frames answerable", 1, 1000,
-                           read_only=True)
-        slop = declare(self, "depth_slop", 0.05, "largest gap between a colour frame's and "
-                       "its depth frame's stamps (s)", 0.0, 1.0, read_only=True)
+        port = fixed(self, "port", 8765, "TCP port on 127.0.0.1 (0: any free port, logged)", PORT,
+                     0, 65535)
+        seed = fixed(self, "seed", 0, "labeller noise seed (per-frame streams)", LABELLER, 0,
+                     2**31 - 1)
+        noise = fixed(self, "noise_scale", 1.0, "multiplier of every error rate (0 = "
+                      "perfect)", LABELLER, 0.0, 5.0)
+        vocab_file = fixed(self, "vocabulary_file", "", "YAML vocabulary of wordings per "
+                           "category ('' = built-in)", LABELLER)
+        capacity = fixed(self, "buffer_frames", 50, "recent frames answerable", STORE, 1, 1000)
+        slop = fixed(self, "depth_slop", 0.05, "largest gap between a colour frame's and "
+                     "its depth frame's stamps (s)", STORE, 0.0, 1.0)
         injection = Injection(
-            latency=declare(self, "latency", 0.0, "delay of every answer (s)", 0.0, 30.0,
-                            read_only=True),
-            latency_jitter=declare(self, "latency_jitter", 0.0, "uniform extra delay in "
-                                   "[0, jitter] (s)", 0.0, 30.0, read_only=True),
-            error_rate=declare(self, "error_rate", 0.0, "probability of an HTTP 500", 0.0,
-                               1.0, read_only=True),
-            timeout_rate=declare(self, "timeout_rate", 0.0, "probability of a hang of "
-                                 "hang_time", 0.0, 1.0, read_only=True),
-            garbage_rate=declare(self, "garbage_rate", 0.0, "probability of a non-JSON 200",
-                                 0.0, 1.0, read_only=True),
-            hang_time=declare(self, "hang_time", 10.0, "an injected hang (s): longer than the "
-                              "client's timeout", 0.0, 300.0, read_only=True),
-            seed=declare(self, "injection_seed", 0, "seed of latency jitter and faults", 0,
-                         2**31 - 1, read_only=True),
+            latency=fixed(self, "latency", 0.0, "delay of every answer (s)", INJECTION, 0.0, 30.0),
+            latency_jitter=fixed(self, "latency_jitter", 0.0, "uniform extra delay in "
+                                 "[0, jitter] (s)", INJECTION, 0.0, 30.0),
+            error_rate=fixed(self, "error_rate", 0.0, "probability of an HTTP 500", INJECTION, 0.0,
+                             1.0),
+            timeout_rate=fixed(self, "timeout_rate", 0.0, "probability of a hang of "
+                               "hang_time", INJECTION, 0.0, 1.0),
+            garbage_rate=fixed(self, "garbage_rate", 0.0, "probability of a non-JSON 200",
+                               INJECTION, 0.0, 1.0),
+            hang_time=fixed(self, "hang_time", 10.0, "an injected hang (s): longer than the "
+                            "client's timeout", INJECTION, 0.0, 300.0),
+            seed=fixed(self, "injection_seed", 0, "seed of latency jitter and faults",
+                       INJECTION, 0, 2**31 - 1),
         )
-        sensor_qos = qos.sensor_subscription(declare(
+        sensor_qos = qos.sensor_subscription(fixed(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
-            "runs) instead of best effort (REP 2003)", read_only=True))
-        report_period = declare(self, "report_period", 10.0, "log served/failed counts this "
-                                "often when they changed (s)", 0.1, 3600.0, read_only=True)
+            "runs) instead of best effort (REP 2003)", QOS_FIXED))
+        report_period = fixed(self, "report_period", 10.0, "log served/failed counts this "
+                              "often when they changed (s)", REPORT, 0.1, 3600.0)
 
         self.labeller = AutoLabeller(
             load_vocabulary(vocab_file or None), LabellerConfig(noise_scale=noise), seed)
@@ -98,6 +104,7 @@ class SimDetectionServer(Node):
         sub("evaluation/segmentation_classes", SegmentationClasses, self._on_classes,
             qos.LATCHED)
         self.create_timer(report_period, guard_callback(self.drops, "report", self._report))
+        check_declared(self)
         self.http = DetectionHttpServer(self.service, port)
         self.get_logger().info(f"serving POST http://127.0.0.1:{self.http.port}/detect")
 

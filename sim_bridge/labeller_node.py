@@ -14,7 +14,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Image
 
 from oval_ros import qos
-from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, guard_callback, run_node
+from oval_ros.node_kit.runtime_params import QOS_FIXED, check_declared, fixed
 from oval_ros.node_kit.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
@@ -30,6 +31,8 @@ from sim_bridge.labeller import AutoLabeller, InstanceInfo, LabellerConfig, load
 # Largest instance id taken from sim/segmentation_classes: the simulator numbers its objects
 # from 1, and the labeller's per-id tables are as long as the largest id in a frame.
 MAX_INSTANCE_ID = 65535
+# Read-only: the same seed and noise give the same labels, episode for episode.
+LABELLER = "the labeller's seeded noise streams are built with it at start"
 
 
 class AutoLabellerNode(Node):
@@ -37,20 +40,19 @@ class AutoLabellerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("auto_labeller")
-        self._seed = declare(self, "seed", 0, "labeller noise seed (per-frame streams)", 0,
-                             2**31 - 1, read_only=True)
-        noise = declare(self, "noise_scale", 1.0, "multiplier of every error rate (0 = perfect)",
-                        0.0, 5.0, read_only=True)
-        vocab_file = declare(self, "vocabulary_file", "",
-                             "YAML vocabulary of wordings per category ('' = built-in)",
-                             read_only=True)
+        self._seed = fixed(self, "seed", 0, "labeller noise seed (per-frame streams)", LABELLER, 0,
+                           2**31 - 1)
+        noise = fixed(self, "noise_scale", 1.0, "multiplier of every error rate (0 = perfect)",
+                      LABELLER, 0.0, 5.0)
+        vocab_file = fixed(self, "vocabulary_file", "",
+                           "YAML vocabulary of wordings per category ('' = built-in)", LABELLER)
         self.labeller = AutoLabeller(
             load_vocabulary(vocab_file or None), LabellerConfig(noise_scale=noise), self._seed)
         self._instances: dict[int, InstanceInfo] = {}
         self._known = np.zeros(0, dtype=np.int32)  # the table's ids, for masking frames
-        sensor_qos = qos.sensor_subscription(declare(
+        sensor_qos = qos.sensor_subscription(fixed(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
-            "runs) instead of best effort (REP 2003)", read_only=True))
+            "runs) instead of best effort (REP 2003)", QOS_FIXED))
         self.drops = DropCounter(self)
         # Guarded like the mapping and memory nodes' (oval_ros.stamp_guard): one pair stamped
         # far ahead, or a source whose time starts again, must not stop every later frame.
@@ -68,6 +70,7 @@ class AutoLabellerNode(Node):
             self.drops, "depth image", lambda m: self._on_image("depth", m)), sensor_qos)
         self.create_subscription(SegmentationClasses, "sim/segmentation_classes", guard_callback(
             self.drops, "segmentation classes", self._on_classes), qos.LATCHED)
+        check_declared(self)
 
     def _on_classes(self, msg: SegmentationClasses) -> None:
         if not len(msg.ids) == len(msg.categories) == len(msg.color_names):

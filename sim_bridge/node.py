@@ -59,14 +59,9 @@ from std_msgs.msg import Header
 
 from oval_ros import qos
 from oval_ros.geometry import base_pose_matrix
-from oval_ros.node_kit.common import (
-    DropCounter,
-    declare,
-    guard_callback,
-    guard_service,
-    run_node,
-)
+from oval_ros.node_kit.common import DropCounter, guard_callback, guard_service, run_node
 from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.runtime_params import SHARED_FRAMES, check_declared, fixed
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
     matrix_to_pose,
@@ -90,6 +85,13 @@ except ImportError:  # pragma: no cover - depends on the install
     TFMessage = None
 
 
+# Why each parameter is read-only: the simulator is built once, for reproducible episodes.
+RENDER = "the renderer is made at start"
+SESSION = "the simulation session is built with it at start"
+START_WORLD = "used once at start; sim/reset loads another world"
+PUBLISHED = "it decides what is published"
+
+
 class SimBridge(Node):
     """Thin adapter around :class:`sim_bridge.session.SimSession`."""
 
@@ -100,67 +102,66 @@ class SimBridge(Node):
         # field of view, camera height, depth range and the robot's body are robot.*.
         cfg = SimConfig.for_robot(
             robot,
-            width=declare(self, "width", robot.sensor.width, "rendered image width (px; "
-                          "default robot.sensor.width)", 32, 1920, read_only=True),
-            height=declare(self, "height", robot.sensor.height, "rendered image height (px; "
-                           "default robot.sensor.height)", 24, 1080, read_only=True),
+            width=fixed(self, "width", robot.sensor.width, "rendered image width (px; "
+                        "default robot.sensor.width)", RENDER, 32, 1920),
+            height=fixed(self, "height", robot.sensor.height, "rendered image height (px; "
+                         "default robot.sensor.height)", RENDER, 24, 1080),
         )
-        step_duration = declare(self, "step_duration", 0.25, "stepped mode: sim time per "
-                                "action (s)", 0.001, 10.0, read_only=True)
-        self._world_seed = declare(self, "world_seed", 0, "world loaded at start-up", 0,
-                                   2**31 - 1)
-        self._floor = declare(self, "floor", 0, "floor the robot starts on", 0, 16)
-        self._map_frame = declare(self, "map_frame", "map", "fixed frame (REP 105)")
-        self._base_frame = declare(self, "base_frame", "base_link", "robot base frame")
-        self._camera_frame = declare(self, "camera_frame", "camera_color_optical_frame",
-                                     "camera optical frame (z forward, x right, y down)")
-        mode = declare(self, "mode", "stepped", "how the robot moves: 'stepped' (sim/step "
-                       "actions) or 'cmd_vel' (velocity commands, a real driver)",
-                       read_only=True)
+        step_duration = fixed(self, "step_duration", 0.25, "stepped mode: sim time per "
+                              "action (s)", SESSION, 0.001, 10.0)
+        self._world_seed = fixed(self, "world_seed", 0, "world loaded at start-up", START_WORLD, 0,
+                                 2**31 - 1)
+        self._floor = fixed(self, "floor", 0, "floor the robot starts on", START_WORLD, 0, 16)
+        self._map_frame = fixed(self, "map_frame", "map", "fixed frame (REP 105)", SHARED_FRAMES)
+        self._base_frame = fixed(self, "base_frame", "base_link", "robot base frame",
+                                 SHARED_FRAMES)
+        self._camera_frame = fixed(self, "camera_frame", "camera_color_optical_frame",
+                                   "camera optical frame (z forward, x right, y down)",
+                                   SHARED_FRAMES)
+        mode = fixed(self, "mode", "stepped", "how the robot moves: 'stepped' (sim/step "
+                     "actions) or 'cmd_vel' (velocity commands, a real driver)", SESSION)
         if mode not in ("stepped", "cmd_vel"):
             raise ValueError(f"parameter mode must be 'stepped' or 'cmd_vel', got {mode!r}")
-        physics_rate = declare(self, "physics_rate", 50.0, "cmd_vel mode: integration rate"
-                               " (Hz)", 1.0, 1000.0, read_only=True)
-        odom_rate = declare(self, "odom_rate", 50.0, "cmd_vel mode: odom rate (Hz), at most"
-                            " physics_rate", 0.1, 1000.0, read_only=True)
-        camera_rate = declare(self, "camera_rate", 5.0, "cmd_vel mode: camera frame rate (Hz),"
-                              " at most physics_rate", 0.1, 1000.0, read_only=True)
-        outputs = declare(self, "outputs", "simulator", "what is published: 'simulator' "
-                          "(everything, ground truth included) or 'drivers' (only what a "
-                          "real robot's drivers publish; cmd_vel mode only)", read_only=True)
+        physics_rate = fixed(self, "physics_rate", 50.0, "cmd_vel mode: integration rate"
+                             " (Hz)", SESSION, 1.0, 1000.0)
+        odom_rate = fixed(self, "odom_rate", 50.0, "cmd_vel mode: odom rate (Hz), at most"
+                          " physics_rate", SESSION, 0.1, 1000.0)
+        camera_rate = fixed(self, "camera_rate", 5.0, "cmd_vel mode: camera frame rate (Hz),"
+                            " at most physics_rate", SESSION, 0.1, 1000.0)
+        outputs = fixed(self, "outputs", "simulator", "what is published: 'simulator' "
+                        "(everything, ground truth included) or 'drivers' (only what a "
+                        "real robot's drivers publish; cmd_vel mode only)", PUBLISHED)
         if outputs not in ("simulator", "drivers"):
             raise ValueError("parameter outputs must be 'simulator' or 'drivers', got "
                              f"{outputs!r}")
         if outputs == "drivers" and mode != "cmd_vel":
             raise ValueError("parameter outputs 'drivers' needs mode 'cmd_vel'")
         self._drivers = outputs == "drivers"
-        color_offset = declare(self, "color_exposure_offset", -0.015, "drivers outputs: "
-                               "colour stamp minus depth stamp (s; not a multiple of the "
-                               "physics period)", -0.5, 0.5, read_only=True)
+        color_offset = fixed(self, "color_exposure_offset", -0.015, "drivers outputs: "
+                             "colour stamp minus depth stamp (s; not a multiple of the "
+                             "physics period)", SESSION, -0.5, 0.5)
         self._color_offset_ns = round(color_offset * 1e9)
-        color_delay = declare(self, "color_delay", 0.05, "drivers outputs: colour published "
-                              "this long after capture (s of sim time)", 0.0, 1.0,
-                              read_only=True)
+        color_delay = fixed(self, "color_delay", 0.05, "drivers outputs: colour published "
+                            "this long after capture (s of sim time)", SESSION, 0.0, 1.0)
         for name, rate in (("odom_rate", odom_rate), ("camera_rate", camera_rate)):
             if rate > physics_rate:
                 raise ValueError(f"parameter {name} ({rate} Hz) exceeds physics_rate "
                                  f"({physics_rate} Hz)")
         drive = DriveConfig(
             rate=physics_rate,
-            max_linear=declare(self, "max_linear", 0.5, "cmd_vel mode: speed limit (m/s)",
-                               0.0, 5.0, read_only=True),
-            max_angular=declare(self, "max_angular", 1.5, "cmd_vel mode: yaw rate limit "
-                                "(rad/s)", 0.0, 10.0, read_only=True),
-            cmd_timeout=declare(self, "cmd_vel_timeout", 0.5, "cmd_vel mode: a command older"
-                                " than this counts as zero (s)", 0.01, 10.0, read_only=True),
-            odom_noise=declare(self, "odom_noise", 0.0, "cmd_vel mode: std of the relative "
-                               "error of each tick's odometry (0 = exact)", 0.0, 1.0,
-                               read_only=True),
-            odom_seed=declare(self, "odom_seed", 0, "cmd_vel mode: seed of the odom noise", 0,
-                              2**31 - 1, read_only=True),
+            max_linear=fixed(self, "max_linear", 0.5, "cmd_vel mode: speed limit (m/s)", SESSION,
+                             0.0, 5.0),
+            max_angular=fixed(self, "max_angular", 1.5, "cmd_vel mode: yaw rate limit "
+                              "(rad/s)", SESSION, 0.0, 10.0),
+            cmd_timeout=fixed(self, "cmd_vel_timeout", 0.5, "cmd_vel mode: a command older"
+                              " than this counts as zero (s)", SESSION, 0.01, 10.0),
+            odom_noise=fixed(self, "odom_noise", 0.0, "cmd_vel mode: std of the relative "
+                             "error of each tick's odometry (0 = exact)", SESSION, 0.0, 1.0),
+            odom_seed=fixed(self, "odom_seed", 0, "cmd_vel mode: seed of the odom noise",
+                            SESSION, 0, 2**31 - 1),
         )
-        self._odom_frame = declare(self, "odom_frame", "odom", "odometry frame (REP 105)",
-                                   read_only=True)
+        self._odom_frame = fixed(self, "odom_frame", "odom", "odometry frame (REP 105)",
+                                 SHARED_FRAMES)
         # Depth and odom are stamped on the physics ticks: a colour stamp between two ticks
         # is never one of theirs.
         if self._drivers and self._color_offset_ns % drive.period_ns == 0:
@@ -207,10 +208,11 @@ class SimBridge(Node):
         self.create_service(EvaluateStop, "evaluation/evaluate_stop", guard_service(
             self._drops, "evaluation/evaluate_stop", self._on_evaluate))
 
-        if declare(self, "load_on_start", True, "load world_seed at start-up"):
+        if fixed(self, "load_on_start", True, "load world_seed at start-up", START_WORLD):
             self.session.reset_world(self._world_seed, self._floor, None)
             self._publish_classes()
             self._publish_frame(self.session.observe())
+        check_declared(self)
         self.get_logger().info(
             f"sim_bridge ready ({cfg.width}x{cfg.height}, {mode} mode); "
             f"tf {'on' if self._pub_tf else 'off'}")

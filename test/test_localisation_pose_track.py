@@ -76,6 +76,17 @@ def test_extrapolation_limit() -> None:
     assert "max_extrapolation" in far.reason
 
 
+def test_reconfigured_limits_apply_to_the_next_lookup() -> None:
+    track = PoseTracker(TrackConfig(max_extrapolation=0.05), DEFAULT_ROBOT,
+                        localisation=False)
+    track.add_odometry(sample(0, 0.0, 0.0, 0.0))
+    track.add_odometry(sample(20 * MS, 0.02, 0.0, 0.0))
+    assert track.lookup(120 * MS, extrapolate=True).status is Status.TOO_FAR_AHEAD
+    track.reconfigure(TrackConfig(max_extrapolation=0.2))
+    assert track.lookup(120 * MS, extrapolate=True).status is Status.EXTRAPOLATED
+    assert track.config.max_extrapolation == 0.2
+
+
 def test_a_single_sample_is_held_when_extrapolated() -> None:
     buf = PoseBuffer(TrackConfig())
     only = sample(0, 1.0, 1.0, 1.0)

@@ -187,9 +187,14 @@ class PoseBuffer:
     """A bounded, time-ordered buffer of poses answering "where at stamp t"."""
 
     def __init__(self, config: TrackConfig) -> None:
-        self.config = config
         self._stamps: list[int] = []
         self._samples: list[PoseSample] = []
+        self.reconfigure(config)
+
+    def reconfigure(self, config: TrackConfig) -> None:
+        """New limits, from the next sample or lookup (a smaller capacity trims at the next
+        sample)."""
+        self.config = config
         self._gap_ns = round(config.max_gap * NS)
         self._backwards_ns = round(config.max_backwards * NS)
         self._extrapolation_ns = round(config.max_extrapolation * NS)
@@ -282,6 +287,12 @@ class PoseTracker:
         self._pending: list[PoseSample] = []
         self._backwards_ns = round(config.max_backwards * NS)
         self.corrections = 0
+
+    def reconfigure(self, config: TrackConfig) -> None:
+        """New limits for the odometry and the waiting corrections, from the next input."""
+        self.config = config
+        self.odometry.reconfigure(config)
+        self._backwards_ns = round(config.max_backwards * NS)
 
     @property
     def map_from_odom(self) -> FloatArray | None:

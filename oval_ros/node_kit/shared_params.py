@@ -13,7 +13,8 @@ from rclpy.node import Node
 from oval_ros.memory.shared_rule import SharedRule
 from oval_ros.node_kit.common import declare
 
-_SHARED = "; read-only, shared by memory and navigation (set both in a /**: section)"
+_SHARED = ("; read-only: shared by memory and navigation, a change in one alone would split "
+           "them (set both in a /**: section)")
 
 
 def declare_shared_rule(node: Node) -> SharedRule:

@@ -21,8 +21,8 @@ def declare_stamp_guard(node: Node) -> StampGuardConfig:
         max_future=declare_max_future(node),
         max_backwards=declare(node, "max_backwards_stamp", DEFAULTS.max_backwards,
                               "a stamp further behind the newest frame means the source's time "
-                              "began again: the frame synchroniser resets (s)", 0.001, 3600.0,
-                              read_only=True),
+                              "began again: the frame synchroniser resets (s); read-only: the "
+                              "guard is built once with it", 0.001, 3600.0, read_only=True),
     )
 
 
@@ -30,8 +30,9 @@ def declare_max_future(node: Node) -> float:
     """Declare ``max_future_stamp`` (s, read-only) alone, for a node that refuses future
     stamps without a frame synchroniser to reset."""
     return float(declare(node, "max_future_stamp", DEFAULTS.max_future,
-                         "inputs stamped further ahead of the node's clock are refused (s)",
-                         0.001, 3600.0, read_only=True))
+                         "inputs stamped further ahead of the node's clock are refused (s); "
+                         "read-only: the stamp guard is built once with it", 0.001, 3600.0,
+                         read_only=True))
 
 
 # Covers the 10-30 ms that a real camera's colour and depth stamps differ by, below one
@@ -46,5 +47,6 @@ def declare_sync_slop(node: Node) -> float:
     wins; 0 = identical stamps). See :mod:`oval_ros.sync`."""
     return float(declare(node, "sync_slop", DEFAULT_SYNC_SLOP,
                          "colour, detections, camera_info and pose are matched to the depth "
-                         "frame with the nearest stamp at most this far (s; 0 = identical)",
-                         0.0, 1.0, read_only=True))
+                         "frame with the nearest stamp at most this far (s; 0 = identical); "
+                         "read-only: the synchroniser is built once with it", 0.0, 1.0,
+                         read_only=True))

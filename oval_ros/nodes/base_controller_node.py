@@ -28,14 +28,21 @@ timer completes, so no executor thread sleeps. The service sits in a reentrant c
 group, so a second request is taken while the first is pending and refused as busy; timer
 and subscriptions share one mutually exclusive group. One thread (the default executor)
 runs them all, which keeps the shared state free of locks.
+
+Parameters (:mod:`oval_ros.node_kit.runtime_params`): the controller's gains, tolerances,
+steps and timeouts apply from the next action, the safety corridor from the next depth
+frame, the settle/frame/depth timeouts at once; the control rate is read-only.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import Enum
+from functools import partial
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, Twist
@@ -58,9 +65,11 @@ from oval_ros.base.controller import (
     is_at_rest,
 )
 from oval_ros.geometry import CameraIntrinsics, yaw_of
-from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, guard_callback, run_node
 from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.runtime_params import AT_ONCE, RuntimeParameters, fixed
 from oval_ros.node_kit.stamp_params import declare_stamp_guard
+from oval_ros.robot import RobotDescription
 from oval_ros.ros_convert import (
     ConversionError,
     camera_info_to_intrinsics,
@@ -72,6 +81,56 @@ from oval_ros.stamp_guard import ahead_of_clock
 
 # Odometry kept for the pose at a depth frame's stamp and for the measured speeds.
 ODOM_HISTORY = 200
+NEXT_ACTION = "applies from the next action"
+NEXT_DEPTH = "applies from the next depth frame"
+_D, _C = ControllerConfig(), CorridorConfig()
+# (name, default, description, low, high) of ControllerConfig's runtime fields; the motion
+# limits are the robot's, the control rate is read-only (the timer's period).
+CONTROLLER: tuple[tuple[str, float, str, float, float], ...] = (
+    ("position_tolerance", _D.position_tolerance, "forward step done this close (m)",
+     0.001, 0.5),
+    ("yaw_tolerance", _D.yaw_tolerance, "turn done this close (rad)", 0.001, 0.5),
+    ("action_timeout", _D.action_timeout, "an action running longer fails (s)", 0.1, 120.0),
+    ("odom_timeout", _D.odom_timeout, "odometry older than this stops the action (s)",
+     0.01, 10.0),
+    ("safety_distance", _D.safety_distance, "forward motion stops when the gap ahead of the "
+     "robot's front is smaller (m)", 0.01, 5.0),
+    ("forward_step", _D.forward_step, "length of MOVE_FORWARD (m)", 0.01, 5.0),
+    ("turn_step_deg", math.degrees(_D.turn_step), "angle of TURN_LEFT / TURN_RIGHT (deg)",
+     1.0, 179.0),
+    ("approach_gain", _D.approach_gain, "proportional slope near a target (1/s)", 0.1, 20.0),
+    ("heading_gain", _D.heading_gain, "heading hold during MOVE_FORWARD (1/s)", 0.01, 20.0),
+    ("min_linear_speed", _D.min_linear_speed, "slowest forward command outside the dead "
+     "band (m/s)", 0.001, 1.0),
+    ("min_angular_speed", _D.min_angular_speed, "slowest yaw-rate command outside the dead "
+     "band (rad/s)", 0.001, 2.0),
+    ("rest_linear_speed", _D.rest_linear_speed, "at rest below this measured speed (m/s; "
+     "below min_linear_speed)", 0.0001, 1.0),
+    ("rest_angular_speed", _D.rest_angular_speed, "at rest below this measured yaw rate "
+     "(rad/s; below min_angular_speed)", 0.0001, 2.0),
+    ("stall_time", _D.stall_time, "no progress this long while driving = blocked (s)",
+     0.1, 60.0),
+)
+CORRIDOR = ("lateral_margin", "floor_margin", "near_range", "depth_stride")
+TIMEOUTS = ("depth_timeout", "settle_timeout", "frame_timeout")
+
+
+def controller_config(robot: RobotDescription, control_rate: float,
+                      v: Mapping[str, Any]) -> ControllerConfig:
+    """The controller's configuration (ValueError when the speeds contradict)."""
+    own = {name: float(v[name]) for name, *_ in CONTROLLER if name != "turn_step_deg"}
+    return ControllerConfig(
+        max_linear_speed=robot.limits.max_linear_speed,
+        max_angular_speed=robot.limits.max_angular_speed,
+        linear_accel=robot.limits.linear_accel, angular_accel=robot.limits.angular_accel,
+        control_rate=control_rate, turn_step=math.radians(v["turn_step_deg"]), **own)
+
+
+def corridor_config(robot: RobotDescription, v: Mapping[str, Any]) -> CorridorConfig:
+    """The safety corridor (ValueError when floor_margin reaches the robot's height)."""
+    return CorridorConfig.from_robot(robot, lateral_margin=v["lateral_margin"],
+                                     floor_margin=v["floor_margin"],
+                                     near_range=v["near_range"], stride=v["depth_stride"])
 
 
 class Phase(Enum):
@@ -128,75 +187,36 @@ class BaseControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("base_controller")
         robot = declare_robot(self)
-        d = ControllerConfig()
-        self.config = ControllerConfig(
-            max_linear_speed=robot.limits.max_linear_speed,
-            max_angular_speed=robot.limits.max_angular_speed,
-            linear_accel=robot.limits.linear_accel,
-            angular_accel=robot.limits.angular_accel,
-            position_tolerance=self._num("position_tolerance", d.position_tolerance,
-                                         "forward step done this close (m)", 0.001, 0.5),
-            yaw_tolerance=self._num("yaw_tolerance", d.yaw_tolerance,
-                                    "turn done this close (rad)", 0.001, 0.5),
-            control_rate=self._num("control_rate", d.control_rate,
-                                   "cmd_vel rate while an action runs (Hz)", 1.0, 200.0),
-            action_timeout=self._num("action_timeout", d.action_timeout,
-                                     "an action running longer fails (s)", 0.1, 120.0),
-            odom_timeout=self._num("odom_timeout", d.odom_timeout,
-                                   "odometry older than this stops the action (s)",
-                                   0.01, 10.0),
-            safety_distance=self._num("safety_distance", d.safety_distance,
-                                      "forward motion stops when the gap ahead of the "
-                                      "robot's front is smaller (m)", 0.01, 5.0),
-            forward_step=self._num("forward_step", d.forward_step,
-                                   "length of MOVE_FORWARD (m)", 0.01, 5.0),
-            turn_step=math.radians(self._num("turn_step_deg", math.degrees(d.turn_step),
-                                             "angle of TURN_LEFT / TURN_RIGHT (deg)",
-                                             1.0, 179.0)),
-            approach_gain=self._num("approach_gain", d.approach_gain,
-                                    "proportional slope near a target (1/s)", 0.1, 20.0),
-            heading_gain=self._num("heading_gain", d.heading_gain,
-                                   "heading hold during MOVE_FORWARD (1/s)", 0.01, 20.0),
-            min_linear_speed=self._num("min_linear_speed", d.min_linear_speed,
-                                       "slowest forward command outside the dead band "
-                                       "(m/s)", 0.001, 1.0),
-            min_angular_speed=self._num("min_angular_speed", d.min_angular_speed,
-                                        "slowest yaw-rate command outside the dead band "
-                                        "(rad/s)", 0.001, 2.0),
-            rest_linear_speed=self._num("rest_linear_speed", d.rest_linear_speed,
-                                        "at rest below this measured speed (m/s)",
-                                        0.0001, 1.0),
-            rest_angular_speed=self._num("rest_angular_speed", d.rest_angular_speed,
-                                         "at rest below this measured yaw rate (rad/s)",
-                                         0.0001, 2.0),
-            stall_time=self._num("stall_time", d.stall_time,
-                                 "no progress this long while driving = blocked (s)",
-                                 0.1, 60.0),
-        )
-        c = CorridorConfig()
-        self.corridor = CorridorConfig.from_robot(
-            robot,
-            lateral_margin=self._num("lateral_margin", c.lateral_margin,
-                                     "corridor half-width beyond the radius (m)", 0.0, 1.0),
-            floor_margin=self._num("floor_margin", c.floor_margin,
-                                   "lower points are floor, not obstacles (m)", 0.0, 1.0),
-            # Its own: a camera that never reports -inf (0 = no return) needs 0 here.
-            near_range=self._num("near_range", robot.sensor.depth_min,
-                                 "depth sensor minimum range: -inf pixels (REP 118) are "
-                                 "obstacles before it; 0 ignores them (m; default "
-                                 "robot.sensor.depth_min)", 0.0, 5.0),
-            stride=declare(self, "depth_stride", c.stride,
-                           "use every n-th depth row and column", 1, 32, read_only=True),
-        )
-        self._depth_timeout = self._num("depth_timeout", 0.5,
-                                        "a depth frame older than this leaves the "
-                                        "clearance unknown: forward refused (s)", 0.01, 10.0)
-        self._settle_timeout = self._num("settle_timeout", 2.0,
-                                         "the base must be at rest this long after the "
-                                         "last command (s)", 0.1, 30.0)
-        self._frame_timeout = self._num("frame_timeout", 2.0,
-                                        "wait this long for a depth frame taken after "
-                                        "the base came to rest (s)", 0.1, 30.0)
+        p = self._params = RuntimeParameters(self)
+        rate = float(fixed(self, "control_rate", _D.control_rate, "cmd_vel rate while an "
+                           "action runs (Hz)", "the control timer is made at start",
+                           1.0, 200.0))
+        for name, default, description, low, high in CONTROLLER:
+            p.declare(name, float(default), description, low, high, NEXT_ACTION)
+        # Taken by the controller when the next action begins (_execute).
+        self.config = p.bind([name for name, *_ in CONTROLLER],
+                             partial(controller_config, robot, rate),
+                             partial(setattr, self, "config"))
+        p.declare("lateral_margin", _C.lateral_margin, "corridor half-width beyond the "
+                  "radius (m)", 0.0, 1.0, NEXT_DEPTH)
+        p.declare("floor_margin", _C.floor_margin, "lower points are floor, not obstacles "
+                  "(m; below robot.height)", 0.0, 1.0, NEXT_DEPTH)
+        # Its own: a camera that never reports -inf (0 = no return) needs 0 here.
+        p.declare("near_range", robot.sensor.depth_min, "depth sensor minimum range: -inf "
+                  "pixels (REP 118) are obstacles before it; 0 ignores them (m; default "
+                  "robot.sensor.depth_min)", 0.0, 5.0, NEXT_DEPTH)
+        p.declare("depth_stride", _C.stride, "use every n-th depth row and column", 1, 32,
+                  NEXT_DEPTH)
+        self.corridor = p.bind(CORRIDOR, partial(corridor_config, robot),
+                               partial(setattr, self, "corridor"))
+        p.declare("depth_timeout", 0.5, "a depth frame older than this leaves the clearance "
+                  "unknown: forward refused (s)", 0.01, 10.0, AT_ONCE)
+        p.declare("settle_timeout", 2.0, "the base must be at rest this long after the last "
+                  "command (s)", 0.1, 30.0, AT_ONCE)
+        p.declare("frame_timeout", 2.0, "wait this long for a depth frame taken after the "
+                  "base came to rest (s)", 0.1, 30.0, AT_ONCE)
+        self._depth_timeout, self._settle_timeout, self._frame_timeout = p.bind(
+            TIMEOUTS, lambda v: tuple(float(v[n]) for n in TIMEOUTS), self._set_timeouts)
         # One odom or depth message stamped far ahead would otherwise block every later
         # odometry (out of order) or keep one clearance "fresh" for ever.
         self._stamps = declare_stamp_guard(self)
@@ -224,16 +244,13 @@ class BaseControllerNode(Node):
         self.create_timer(self.config.period, self._on_tick, callback_group=io_group)
         self.create_service(ExecuteAction, "base_controller/execute", self._on_execute,
                             callback_group=ReentrantCallbackGroup())
+        p.seal()
         self.get_logger().info(
             f"base_controller ready: {self.config.control_rate:.0f} Hz, safety distance "
             f"{self.config.safety_distance:.2f} m")
 
-    def _num(self, name: str, default: float, description: str, low: float,
-             high: float) -> float:
-        # Read-only: a running action keeps the limits it began with, and the timer rate
-        # and the corridor rays are built once.
-        return float(declare(self, name, float(default), description, low, high,
-                             read_only=True))
+    def _set_timeouts(self, values: tuple[float, ...]) -> None:
+        self._depth_timeout, self._settle_timeout, self._frame_timeout = values
 
     # -- inputs -----------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
@@ -333,6 +350,7 @@ class BaseControllerNode(Node):
             self._publish(0.0, 0.0)
             return ActionReply(False, "no odometry received on 'odom'")
         pose = odom.pose
+        self.controller.config = self.config  # a running action keeps the one it began with
         first = self.controller.begin(action, pose, now, odom.stamp,
                                       self._current_clearance(now, pose))
         future = Future(executor=self.executor)
@@ -388,8 +406,9 @@ class BaseControllerNode(Node):
         self._publish(0.0, 0.0)  # keeps a driver with a command watchdog stopped
         if run.phase is Phase.SETTLING:
             samples = [(s.stamp, s.pose) for s in list(self._odom)[-16:]]
-            fresh = bool(samples) and now - samples[-1][0] <= self.config.odom_timeout
-            if fresh and is_at_rest(samples, self.config):
+            config = self.controller.config  # the running action's
+            fresh = bool(samples) and now - samples[-1][0] <= config.odom_timeout
+            if fresh and is_at_rest(samples, config):
                 run.phase, run.since, run.rest_stamp = Phase.WAITING_FRAME, now, samples[-1][0]
             elif now - run.since > self._settle_timeout:
                 self._finish(run, ActionReply(False, "the base did not come to rest within "

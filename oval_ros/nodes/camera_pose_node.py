@@ -30,13 +30,20 @@ the pose is looked up in TF, ``map_frame`` -> ``camera_frame`` and -> ``base_fra
 frame's stamp, instead of being computed from ``odom`` and ``localisation_pose`` (which are
 then not subscribed); TF does not extrapolate, so a frame TF cannot answer within
 ``wait_timeout`` is refused.
+
+Parameters (:mod:`oval_ros.node_kit.runtime_params`): the odometry gap, extrapolation,
+time-restart and pending limits apply from the next input; frames, sources, buffer size,
+the wait timer and the subscriptions are read-only.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from functools import partial
+from typing import Any
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
@@ -57,8 +64,9 @@ from oval_ros.localisation.pose_track import (
     Status,
     TrackConfig,
 )
-from oval_ros.node_kit.common import DropCounter, declare, guard_callback, run_node
+from oval_ros.node_kit.common import DropCounter, guard_callback, run_node
 from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.runtime_params import QOS_FIXED, SHARED_FRAMES, RuntimeParameters, fixed
 from oval_ros.node_kit.stamp_params import declare_max_future
 from oval_ros.ros_convert import (
     ConversionError,
@@ -82,6 +90,16 @@ STAMP_TOPICS = {"camera_info": (CameraInfo, "camera/camera_info"),
                 "depth": (Image, "camera/depth/image_raw")}
 # Stamps already answered, remembered to refuse a frame delivered twice.
 ANSWERED_HISTORY = 64
+NEXT_INPUT = "applies from the next input"
+# Parameter name -> TrackConfig field, settable at runtime.
+TRACK_RUNTIME = {"max_odom_gap": "max_gap", "max_extrapolation": "max_extrapolation",
+                 "max_backwards_stamp": "max_backwards",
+                 "pending_corrections": "pending_corrections"}
+
+
+def track_config(base: TrackConfig, v: Mapping[str, Any]) -> TrackConfig:
+    """``base`` with the runtime limits of ``v`` (ValueError when they contradict)."""
+    return replace(base, **{field: v[name] for name, field in TRACK_RUNTIME.items()})
 
 
 @dataclass(frozen=True)
@@ -98,57 +116,58 @@ class CameraPoseNode(Node):
     def __init__(self) -> None:
         super().__init__("camera_pose")
         robot = declare_robot(self)
-        source = declare(self, "source", "odometry", "'odometry': map = odom (no localiser); "
-                         "'localisation': odometry corrected by localisation_pose",
-                         read_only=True)
+        source = fixed(self, "source", "odometry", "'odometry': map = odom (no localiser); "
+                       "'localisation': odometry corrected by localisation_pose",
+                       "it decides what is subscribed")
         if source not in SOURCES:
             raise ValueError(f"parameter source must be one of {SOURCES}, got {source!r}")
-        stamp_source = declare(self, "stamp_source", "camera_info", "whose stamps are the "
-                               "depth frames': 'camera_info' (small) or 'depth' (the image)",
-                               read_only=True)
+        stamp_source = fixed(self, "stamp_source", "camera_info", "whose stamps are the "
+                             "depth frames': 'camera_info' (small) or 'depth' (the image)",
+                             "it decides what is subscribed")
         if stamp_source not in STAMP_TOPICS:
             raise ValueError(f"parameter stamp_source must be one of {tuple(STAMP_TOPICS)}, "
                              f"got {stamp_source!r}")
-        self._map_frame = declare(self, "map_frame", "map", "frame of the published poses "
-                                  "and of localisation_pose (REP 105)", read_only=True)
-        self._odom_frame = declare(self, "odom_frame", "odom", "header.frame_id odometry "
-                                   "must have (REP 105)", read_only=True)
-        self._base_frame = declare(self, "base_frame", "base_link", "child_frame_id "
-                                   "odometry must have; the base frame looked up in TF",
-                                   read_only=True)
-        self._camera_frame = declare(self, "camera_frame", "camera_color_optical_frame",
-                                     "the camera optical frame looked up in TF (use_tf only)",
-                                     read_only=True)
+        self._map_frame = fixed(self, "map_frame", "map", "frame of the published poses "
+                                "and of localisation_pose (REP 105)", SHARED_FRAMES)
+        self._odom_frame = fixed(self, "odom_frame", "odom", "header.frame_id odometry "
+                                 "must have (REP 105)", SHARED_FRAMES)
+        self._base_frame = fixed(self, "base_frame", "base_link", "child_frame_id "
+                                 "odometry must have; the base frame looked up in TF",
+                                 SHARED_FRAMES)
+        self._camera_frame = fixed(self, "camera_frame", "camera_color_optical_frame",
+                                   "the camera optical frame looked up in TF (use_tf only)",
+                                   SHARED_FRAMES)
         d = TrackConfig()
-        config = TrackConfig(
-            capacity=declare(self, "odom_buffer", d.capacity, "odometry samples kept (at "
-                             "50 Hz, 500 are 10 s)", 2, 100000, read_only=True),
-            max_gap=declare(self, "max_odom_gap", d.max_gap, "no interpolation between "
-                            "odometry samples farther apart (s)", 0.001, 10.0,
-                            read_only=True),
-            max_extrapolation=declare(self, "max_extrapolation", d.max_extrapolation,
-                                      "a frame newer than the newest odometry by more is "
-                                      "refused (s); at most max_odom_gap", 0.0, 10.0,
-                                      read_only=True),
-            max_backwards=declare(self, "max_backwards_stamp", d.max_backwards,
-                                  "odometry further behind the newest means its time began "
-                                  "again: history cleared (s)", 0.001, 3600.0,
-                                  read_only=True),
-            pending_corrections=declare(self, "pending_corrections", d.pending_corrections,
-                                        "localiser poses waiting for odometry to cover "
-                                        "their stamp", 1, 1000, read_only=True),
-        )
-        self._wait_timeout = declare(self, "wait_timeout", 0.1, "a frame newer than the "
-                                     "odometry waits this long before it is extrapolated "
-                                     "or refused (s)", 0.0, 10.0, read_only=True)
-        self._max_pending = declare(self, "max_pending", 10, "frames waiting for odometry; "
-                                    "the oldest is refused beyond", 1, 1000, read_only=True)
+        base = TrackConfig(capacity=fixed(self, "odom_buffer", d.capacity, "odometry samples "
+                                          "kept (at 50 Hz, 500 are 10 s)", "the buffer is "
+                                          "sized at start", 2, 100000))
+        p = self._params = RuntimeParameters(self)
+        p.declare("max_odom_gap", d.max_gap, "no interpolation between odometry samples "
+                  "farther apart (s)", 0.001, 10.0, NEXT_INPUT)
+        p.declare("max_extrapolation", d.max_extrapolation, "a frame newer than the newest "
+                  "odometry by more is refused (s); at most max_odom_gap", 0.0, 10.0,
+                  NEXT_INPUT)
+        p.declare("max_backwards_stamp", d.max_backwards, "odometry further behind the "
+                  "newest means its time began again: history cleared (s)", 0.001, 3600.0,
+                  NEXT_INPUT)
+        p.declare("pending_corrections", d.pending_corrections, "localiser poses waiting "
+                  "for odometry to cover their stamp", 1, 1000, NEXT_INPUT)
+        config = p.bind(TRACK_RUNTIME, partial(track_config, base), self._set_track)
+        self._wait_timeout = fixed(self, "wait_timeout", 0.1, "a frame newer than the "
+                                   "odometry waits this long before it is extrapolated "
+                                   "or refused (s)", "the wait timer's period is set from "
+                                   "it at start", 0.0, 10.0)
+        self._max_pending = p.declare("max_pending", 10, "frames waiting for odometry; the "
+                                      "oldest is refused beyond", 1, 1000, NEXT_INPUT)
+        p.bind(["max_pending"], lambda v: int(v["max_pending"]),
+               partial(setattr, self, "_max_pending"))
         self._future_ns = round(declare_max_future(self) * NS)
-        reliable = declare(self, "reliable_sensors", False, "receive odom and the stamps "
-                           "reliably (reproducible runs) instead of best effort (REP 2003)",
-                           read_only=True)
-        use_tf = declare(self, "use_tf", False, "look the poses up in TF (a real Jazzy with "
-                         "tf2_ros) instead of computing them from odom", read_only=True)
+        reliable = fixed(self, "reliable_sensors", False, "receive odom and the stamps "
+                         "reliably (reproducible runs) instead of best effort (REP 2003)",
+                         QOS_FIXED)
+        use_tf = fixed(self, "use_tf", False, "look the poses up in TF (a real Jazzy with "
+                       "tf2_ros) instead of computing them from odom",
+                       "it decides what is subscribed")
 
         self.drops = DropCounter(self)
         self.tracker = PoseTracker(config, robot, localisation=source == "localisation")
@@ -181,9 +200,13 @@ class CameraPoseNode(Node):
         self.create_timer(max(0.005, self._wait_timeout / 4.0),
                           guard_callback(self.drops, "wait timer", self._on_tick),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        p.seal()
         self.get_logger().info(
             f"camera_pose ready: {'tf' if use_tf else source}, stamps of {topic}, "
             f"max_extrapolation {config.max_extrapolation:g} s")
+
+    def _set_track(self, config: TrackConfig) -> None:
+        self.tracker.reconfigure(config)
 
     # -- inputs -----------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:

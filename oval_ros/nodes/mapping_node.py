@@ -3,12 +3,19 @@
 Inputs are matched to the depth frame by nearest stamp within ``sync_slop`` (the pose is
 the one it was taken from). Outputs carry the depth stamp of the newest integrated frame,
 so a consumer knows which frame a map reflects.
+
+The depth band, obstacle heights, stride, speck area and frontier clustering apply from the
+next frame, the jump check at once (:mod:`oval_ros.node_kit.runtime_params`); what sizes the
+grid, the files and the subscriptions is read-only.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import replace
 from functools import partial
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -27,14 +34,15 @@ from oval_ros.mapping.frontiers import FrontierConfig, extract_frontiers
 from oval_ros.mapping.grid import GridLimitError
 from oval_ros.mapping.map_io import MapFileError, MapLimits, load_map, save_map
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.node_kit.common import (
-    DropCounter,
-    declare,
-    guard_callback,
-    guard_service,
-    run_node,
-)
+from oval_ros.node_kit.common import DropCounter, guard_callback, guard_service, run_node
 from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.runtime_params import (
+    AT_ONCE,
+    QOS_FIXED,
+    SHARED_FRAMES,
+    RuntimeParameters,
+    fixed,
+)
 from oval_ros.node_kit.stamp_params import declare_stamp_guard, declare_sync_slop
 from oval_ros.ros_convert import (
     ConversionError,
@@ -48,6 +56,32 @@ from oval_ros.ros_convert import (
 from oval_ros.stamp_guard import StampGuard
 from oval_ros.sync import StampSynchronizer
 
+NEXT_FRAME = "applies from the next frame"
+# ObstacleMapConfig fields settable at runtime (the map reads its config per frame).
+MAP_RUNTIME = ("min_depth", "max_depth", "obstacle_min_height", "obstacle_max_height",
+               "pixel_stride", "speck_max_area")
+FRONTIER_RUNTIME = ("frontier_dbscan_eps", "frontier_dbscan_min_samples",
+                    "frontier_min_cluster_cells")
+
+
+def map_config(base: ObstacleMapConfig, v: Mapping[str, Any]) -> ObstacleMapConfig:
+    """``base`` with the runtime fields of ``v``; ValueError when the bands are empty."""
+    config = replace(base, **{name: v[name] for name in MAP_RUNTIME})
+    if not config.min_depth < config.max_depth:
+        raise ValueError(f"min_depth {config.min_depth} must be below max_depth "
+                         f"{config.max_depth}")
+    if not config.obstacle_min_height < config.obstacle_max_height:
+        raise ValueError(f"obstacle_min_height {config.obstacle_min_height} must be below "
+                         f"obstacle_max_height {config.obstacle_max_height}")
+    return config
+
+
+def frontier_config(v: Mapping[str, Any]) -> FrontierConfig:
+    """Frontier clustering from parameter values."""
+    return FrontierConfig(dbscan_eps=v["frontier_dbscan_eps"],
+                          dbscan_min_samples=v["frontier_dbscan_min_samples"],
+                          min_cluster_cells=v["frontier_min_cluster_cells"])
+
 
 class MappingNode(Node):
     """Thin adapter around :class:`oval_ros.mapping.obstacle_map.ObstacleMap`."""
@@ -55,49 +89,54 @@ class MappingNode(Node):
     def __init__(self) -> None:
         super().__init__("mapping")
         robot = declare_robot(self)
-        self._config = ObstacleMapConfig(
-            resolution=declare(self, "resolution", 0.05, "grid cell size (m)", 0.01, 1.0,
-                               read_only=True),
-            # Mapping may trust a narrower range than the sensor reports (far stereo depth).
-            min_depth=declare(self, "min_depth", robot.sensor.depth_min, "nearest depth used "
-                              "for mapping (m; default robot.sensor.depth_min)", 0.0, 10.0),
-            max_depth=declare(self, "max_depth", robot.sensor.depth_max, "farthest depth used "
-                              "for mapping (m; default robot.sensor.depth_max)", 0.1, 20.0),
-            obstacle_min_height=declare(self, "obstacle_min_height", 0.10,
-                                        "lowest obstacle point above the floor (m)", 0.0, 2.0),
-            obstacle_max_height=declare(self, "obstacle_max_height", 1.5,
-                                        "highest obstacle point above the floor (m)", 0.1, 5.0),
-            pixel_stride=declare(self, "pixel_stride", 2, "use every n-th pixel row/column",
-                                 1, 16),
-            robot_radius=robot.radius + declare(
+        p = self._params = RuntimeParameters(self)
+        base = ObstacleMapConfig(
+            resolution=fixed(self, "resolution", 0.05, "grid cell size (m)",
+                             "sizes the grid at start", 0.01, 1.0),
+            robot_radius=robot.radius + fixed(
                 self, "inflation_margin", 0.0, "obstacles are inflated by robot.radius plus "
-                "this (m): localisation error", 0.0, 1.0, read_only=True),
-            max_extent=declare(self, "max_map_extent", 250.0, "largest side of the map: frames "
-                               "that would grow it further are refused (m)", 1.0, 5000.0,
-                               read_only=True),
-            speck_max_area=declare(self, "speck_max_area", 0.1,
-                                   "enclosed unexplored blobs up to this area are absorbed "
-                                   "(m^2)", 0.0, 10.0),
+                "this (m): localisation error", "the inflation kernel is built at start",
+                0.0, 1.0),
+            max_extent=fixed(self, "max_map_extent", 250.0, "largest side of the map: frames "
+                             "that would grow it further are refused (m)",
+                             "bounds the grid made at start", 1.0, 5000.0),
         )
-        self._frontier_config = FrontierConfig(
-            dbscan_eps=declare(self, "frontier_dbscan_eps", 0.15, "DBSCAN eps (m)", 0.01, 5.0),
-            dbscan_min_samples=declare(self, "frontier_dbscan_min_samples", 3,
-                                       "DBSCAN min_samples", 1, 100),
-            min_cluster_cells=declare(self, "frontier_min_cluster_cells", 8,
-                                      "smaller frontier clusters are dropped", 1, 10000),
-        )
+        # Mapping may trust a narrower range than the sensor reports (far stereo depth).
+        p.declare("min_depth", robot.sensor.depth_min, "nearest depth used for mapping (m; "
+                  "default robot.sensor.depth_min; below max_depth)", 0.0, 10.0, NEXT_FRAME)
+        p.declare("max_depth", robot.sensor.depth_max, "farthest depth used for mapping (m; "
+                  "default robot.sensor.depth_max)", 0.1, 20.0, NEXT_FRAME)
+        p.declare("obstacle_min_height", 0.10, "lowest obstacle point above the floor (m; "
+                  "below obstacle_max_height)", 0.0, 2.0, NEXT_FRAME)
+        p.declare("obstacle_max_height", 1.5, "highest obstacle point above the floor (m)",
+                  0.1, 5.0, NEXT_FRAME)
+        p.declare("pixel_stride", 2, "use every n-th pixel row/column", 1, 16, NEXT_FRAME)
+        p.declare("speck_max_area", 0.1, "enclosed unexplored blobs up to this area are "
+                  "absorbed (m^2)", 0.0, 10.0, NEXT_FRAME)
+        self._config = p.bind(MAP_RUNTIME, partial(map_config, base), self._set_map_config)
+        p.declare("frontier_dbscan_eps", 0.15, "DBSCAN eps (m)", 0.01, 5.0, NEXT_FRAME)
+        p.declare("frontier_dbscan_min_samples", 3, "DBSCAN min_samples", 1, 100, NEXT_FRAME)
+        p.declare("frontier_min_cluster_cells", 8, "smaller frontier clusters are dropped",
+                  1, 10000, NEXT_FRAME)
+        self._frontier_config = p.bind(FRONTIER_RUNTIME, frontier_config,
+                                       partial(setattr, self, "_frontier_config"))
         # floor_z = camera z - the camera's height above the floor.
         self._camera_height = robot.camera.height
-        self._max_speed = declare(self, "max_speed", 2.0, "poses implying a faster motion "
-                                  "are rejected as jumps (m/s)", 0.01, 100.0)
-        self._jump_slack = declare(self, "jump_slack", 0.3, "distance always accepted between "
-                                   "two frames (m)", 0.0, 100.0)
-        self._map_frame = declare(self, "map_frame", "map", "frame of the published map")
+        p.declare("max_speed", 2.0, "poses implying a faster motion are rejected as jumps "
+                  "(m/s)", 0.01, 100.0, AT_ONCE)
+        p.declare("jump_slack", 0.3, "distance always accepted between two frames (m)",
+                  0.0, 100.0, AT_ONCE)
+        self._max_speed, self._jump_slack = p.bind(
+            ("max_speed", "jump_slack"), lambda v: (v["max_speed"], v["jump_slack"]),
+            self._set_jump_check)
+        self._map_frame = fixed(self, "map_frame", "map", "frame of the published map",
+                                SHARED_FRAMES)
         self._files, self._limits = self._map_files()
         self.map = ObstacleMap(self._config)
-        sensor_qos = qos.sensor_subscription(declare(
+        sensor_qos = qos.sensor_subscription(fixed(
             self, "reliable_sensors", False, "receive sensor streams reliably (reproducible "
-            "runs) instead of best effort (REP 2003)", read_only=True))
+            "runs) instead of best effort (REP 2003)",
+            QOS_FIXED))
         self.drops = DropCounter(self)
         self._sync = StampGuard(
             StampSynchronizer(("depth", "info", "pose"),
@@ -122,20 +161,31 @@ class MappingNode(Node):
                                     (MapFile, "map/save", self._on_save),
                                     (MapFile, "map/load", self._on_load)):
             self.create_service(srv, name, guard_service(self.drops, name, callback))
+        p.seal()
+
+    def _set_map_config(self, config: ObstacleMapConfig) -> None:
+        self._config = self.map.config = config
+
+    def _set_jump_check(self, values: tuple[float, float]) -> None:
+        self._max_speed, self._jump_slack = values
 
     def _map_files(self) -> tuple[FileArea, MapLimits]:
         """The folder map/save and map/load are confined to, and what a loaded map may be."""
-        map_dir = declare(self, "map_dir", "", "folder map/save and map/load are confined to "
-                          "('' = $ROS_HOME/oval/maps)", read_only=True)
-        cells = declare(self, "max_map_cells", MapLimits.max_cells, "map/load refuses images "
-                        "with more pixels per side", 16, 32768, read_only=True)
+        map_dir = fixed(self, "map_dir", "", "folder map/save and map/load are confined to "
+                        "('' = $ROS_HOME/oval/maps)", "the folder is made and confined to "
+                        "at start")
+        self._params.declare("max_map_cells", MapLimits.max_cells, "map/load refuses images "
+                             "with more pixels per side", 16, 32768, "applies from the next "
+                             "map/load")
+        limits = self._params.bind(["max_map_cells"], lambda v: MapLimits(
+            max_cells=int(v["max_map_cells"])), partial(setattr, self, "_limits"))
         area = FileArea(map_dir or default_root("maps"), "map folder")
         try:
             area.ensure()
         except OSError as err:
             # Not fatal: mapping works without files; the services answer why they cannot.
             self.get_logger().warn(f"map folder {area.root} cannot be created: {err}")
-        return area, MapLimits(max_cells=int(cells))
+        return area, limits
 
     # -- input ------------------------------------------------------------------------
     def _on_input(self, stream: str, msg: Image | CameraInfo | PoseStamped) -> None:

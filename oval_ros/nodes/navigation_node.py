@@ -18,8 +18,10 @@ base's ``base_controller/execute``) — and publishes status, feedback, result a
 runner is advanced after every input and answer (done-callbacks) and on a slow timer for
 its deadlines; nothing blocks an executor thread.
 
-Parameters: timeouts and Algorithm 1's tunables may be set at runtime (validated; timeouts
-apply at once, the agent's configuration from the next goal); the others are read-only.
+Parameters: timeouts, the goal length limit and Algorithm 1's tunables may be set at
+runtime (:mod:`oval_ros.node_kit.runtime_params`: validated; timeouts and the limit apply at
+once, the agent's configuration from the next goal); the others are read-only, each saying
+why.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from __future__ import annotations
 import threading
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -37,13 +39,11 @@ from nav_msgs.msg import OccupancyGrid
 from oval_interfaces.action import FindObject
 from oval_interfaces.msg import Detections, FrontierArray, MemoryEntryArray, NavigationStatus
 from oval_interfaces.srv import ExecuteAction, QueryMemory, RejectMemoryEntry, RequestGoal
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.task import Future
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import ColorRGBA, Header
@@ -82,14 +82,15 @@ from oval_ros.navigation.percept import TargetKind
 from oval_ros.navigation.verification import VerificationConfig
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.navigation.world_view import MirrorWorldView
-from oval_ros.node_kit.common import (
-    DropCounter,
-    declare,
-    guard_callback,
-    guard_service,
-    run_node,
-)
+from oval_ros.node_kit.common import DropCounter, guard_callback, guard_service, run_node
 from oval_ros.node_kit.robot_params import declare_robot
+from oval_ros.node_kit.runtime_params import (
+    AT_ONCE,
+    QOS_FIXED,
+    SHARED_FRAMES,
+    RuntimeParameters,
+    fixed,
+)
 from oval_ros.node_kit.shared_params import declare_shared_rule
 from oval_ros.node_kit.stamp_params import declare_max_future, declare_sync_slop
 from oval_ros.ros_convert import (
@@ -113,17 +114,16 @@ STATES = {
 }
 # Parameters that may change at runtime: (name, default, description, low, high); the
 # ranges are the descriptors' (rclpy enforces them), the rest is validated by building the
-# configurations from them.
+# configurations from them (RuntimeParameters).
 TUNABLE: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
     ("sync_timeout", 10.0, "wait at most this long for the map, frontiers and memory of a "
-     "frame (s; applies at once)", 0.1, 600.0),
-    ("step_timeout", 30.0, "answer timeout of the action service and memory/query (s; "
-     "applies at once)", 0.1, 600.0),
-    ("query_retry", 3.0, "memory/query is sent again when unanswered this long (s; "
-     "applies at once)", 0.1, 600.0),
-    ("action_retry", 10.0, "an action unanswered this long is followed by a STOP (no-op) "
-     "that fetches the current frame; actions are never resent (s; applies at once)",
+     "frame (s)", 0.1, 600.0),
+    ("step_timeout", 30.0, "answer timeout of the action service and memory/query (s)",
      0.1, 600.0),
+    ("query_retry", 3.0, "memory/query is sent again when unanswered this long (s)",
+     0.1, 600.0),
+    ("action_retry", 10.0, "an action unanswered this long is followed by a STOP (no-op) "
+     "that fetches the current frame; actions are never resent (s)", 0.1, 600.0),
     ("a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
     ("a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
     ("a_f", 1.0, "A_f, weight of the footprint term o_f", 0.0, 100.0),
@@ -150,11 +150,13 @@ TUNABLE: tuple[tuple[str, Any, str, float | None, float | None], ...] = (
      "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",
      None, None),
 )
-# Applied at once; the others apply from the next goal.
-RUNTIME = {"sync_timeout", "step_timeout", "query_retry", "action_retry"}
+# The goal runner's: applied at once, to the running goal too; the others configure the
+# agent, built per goal.
+RUNNER = frozenset({"sync_timeout", "step_timeout", "query_retry", "action_retry"})
+NEXT_GOAL = "applies from the next goal"
 
 
-def runner_config(values: dict[str, Any]) -> RunnerConfig:
+def runner_config(values: Mapping[str, Any]) -> RunnerConfig:
     """The goal runner's timeouts from parameter values."""
     return RunnerConfig(sync_timeout=float(values["sync_timeout"]),
                         step_timeout=float(values["step_timeout"]),
@@ -162,7 +164,7 @@ def runner_config(values: dict[str, Any]) -> RunnerConfig:
                         action_retry=float(values["action_retry"]))
 
 
-def agent_config(values: dict[str, Any], use_vision_endpoint: bool,
+def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
                  endpoint: VisionEndpointConfig) -> AgentConfig:
     """Algorithm 1's configuration from parameter values (ValueError when one is invalid)."""
     v = values
@@ -234,7 +236,6 @@ class NavigationNode(Node):
                                     self._query_config, self._evidence)
         self.lifelong = LifelongState()
         self.table = CooccurrenceTable.load()
-        self._labels = LabelPreprocessor(LabelConfig(max_length=self._max_goal_length))
         self._lexicon = LexiconLayer()
         self._goal: _Goal | None = None
         self._goals_started = 0
@@ -283,82 +284,73 @@ class NavigationNode(Node):
         self.create_timer(0.05, guard_callback(self.drops, "goal timer", self._advance),
                           callback_group=loop,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._params.seal()
         self._publish_status(S.STATE_IDLE, "idle")
 
     # -- parameters -------------------------------------------------------------------
     def _declare_config(self) -> None:
         d = self
-        self._seed = declare(d, "seed", 0, "agent seed (each goal: seed*100003 + goal index)",
-                             0, 2**31 - 1, read_only=True)
-        self._max_goal_length = declare(d, "max_goal_length", 64, "longer goals are refused",
-                                        1, 1024, read_only=True)
-        self._action_service = declare(d, "action_service", "sim/step", "ExecuteAction-type "
-                                       "service that executes discrete actions (sim/step, "
-                                       "or a real base's base_controller/execute)",
-                                       read_only=True)
-        self._reliable = declare(d, "reliable_sensors", False, "receive sensor streams "
-                                 "reliably (reproducible runs) instead of best effort",
-                                 read_only=True)
+        self._params = params = RuntimeParameters(d)
+        self._seed = fixed(d, "seed", 0, "agent seed (each goal: seed*100003 + goal index)",
+                           "goals are numbered from the start, so a run is reproducible",
+                           0, 2**31 - 1)
+        params.declare("max_goal_length", 64, "longer goals are refused", 1, 1024)
+        self._labels = params.bind(
+            ["max_goal_length"],
+            lambda v: LabelPreprocessor(LabelConfig(max_length=v["max_goal_length"])),
+            partial(setattr, self, "_labels"))
+        self._action_service = fixed(d, "action_service", "sim/step", "ExecuteAction-type "
+                                     "service that executes discrete actions (sim/step, "
+                                     "or a real base's base_controller/execute)",
+                                     "its client is made at start")
+        self._reliable = fixed(d, "reliable_sensors", False, "receive sensor streams "
+                               "reliably (reproducible runs) instead of best effort",
+                               QOS_FIXED)
         self._max_future = declare_max_future(d)
         self._sync_slop = declare_sync_slop(d)
-        self._map_frame = declare(d, "map_frame", "map", "frame of map and poses",
-                                  read_only=True)
-        resolution = declare(d, "map_resolution", 0.05, "the mapping node's cell size (m); "
-                             "float32 map resolutions are snapped to it", 0.01, 1.0,
-                             read_only=True)
+        self._map_frame = fixed(d, "map_frame", "map", "frame of map and poses",
+                                SHARED_FRAMES)
+        resolution = fixed(d, "map_resolution", 0.05, "the mapping node's cell size (m); "
+                           "float32 map resolutions are snapped to it",
+                           "the mapping node's resolution, read-only there", 0.01, 1.0)
         self._robot = declare_robot(d)
-        margin = declare(d, "inflation_margin", 0.0, "the planner keeps robot.radius plus "
-                         "this from obstacles (m): localisation error", 0.0, 1.0,
-                         read_only=True)
+        margin = fixed(d, "inflation_margin", 0.0, "the planner keeps robot.radius plus "
+                       "this from obstacles (m): localisation error",
+                       "the mirror's obstacle map is built with it at start", 0.0, 1.0)
         self._map_config = ObstacleMapConfig(resolution=resolution,
                                              robot_radius=self._robot.radius + margin)
         # The mirror answers the agent's memory queries: the same rule as the memory node.
         shared = declare_shared_rule(d)
         self._query_config = shared.query()
         self._evidence = EvidenceConfig(rejection_factor=shared.rejection_factor)
+        endpoint = "the vision endpoint's client is made at start"
         self._endpoint = VisionEndpointConfig(
-            base_url=declare(d, "vlm_base_url", "", "OpenAI-compatible vision endpoint for "
-                             "phi ('' = env OVAL_VLM_BASE_URL)", read_only=True),
-            model=declare(d, "vlm_model", "", "vision model ('' = env OVAL_VLM_MODEL)",
-                          read_only=True),
-            timeout=declare(d, "vlm_timeout", 30.0, "endpoint timeout (s)", 0.1, 600.0,
-                            read_only=True),
+            base_url=fixed(d, "vlm_base_url", "", "OpenAI-compatible vision endpoint for "
+                           "phi ('' = env OVAL_VLM_BASE_URL)", endpoint),
+            model=fixed(d, "vlm_model", "", "vision model ('' = env OVAL_VLM_MODEL)",
+                        endpoint),
+            timeout=fixed(d, "vlm_timeout", 30.0, "endpoint timeout (s)", endpoint,
+                          0.1, 600.0),
         )
-        # Read-only: it decides whether the colour image is subscribed at all.
-        self._use_vision_endpoint = declare(d, "use_vision_endpoint", False, "phi from the "
-                                            "vision endpoint (falls back to detections)",
-                                            read_only=True)
-        self._tunable = {name: declare(d, name, default, description, low, high)
-                         for name, default, description, low, high in TUNABLE}
-        self._runner_config = runner_config(self._tunable)
-        self._agent_config = agent_config(self._tunable, self._use_vision_endpoint,
-                                          self._endpoint)
+        self._use_vision_endpoint = fixed(d, "use_vision_endpoint", False, "phi from the "
+                                          "vision endpoint (falls back to detections)",
+                                          "it decides whether the colour image is "
+                                          "subscribed at all")
+        for name, default, description, low, high in TUNABLE:
+            params.declare(name, default, description, low, high,
+                           AT_ONCE if name in RUNNER else NEXT_GOAL)
+        self._runner_config = params.bind(RUNNER, runner_config, self._set_runner_config)
+        self._agent_config = params.bind(
+            {name for name, *_ in TUNABLE} - RUNNER,
+            lambda v: agent_config(v, self._use_vision_endpoint, self._endpoint),
+            partial(setattr, self, "_agent_config"))
 
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """Validate runtime changes of the tunable parameters and apply them (read-only
-        ones and ranges are refused by rclpy before this is called)."""
-        values = dict(self._tunable)
-        changed = [p.name for p in params if p.name in values]
-        for p in params:
-            if p.name in values:
-                values[p.name] = p.value
-        if not changed:  # not ours (use_sim_time)
-            return SetParametersResult(successful=True)
-        try:
-            runner = runner_config(values)
-            agent = agent_config(values, self._use_vision_endpoint, self._endpoint)
-        except (ValueError, TypeError) as err:
-            self.get_logger().warn(f"refused parameters {changed}: {err}")
-            return SetParametersResult(successful=False, reason=str(err))
+    def _set_runner_config(self, config: RunnerConfig) -> None:
+        """New timeouts, for the running goal too."""
         with self._lock:
-            self._tunable, self._runner_config, self._agent_config = values, runner, agent
+            self._runner_config = config
             if self._goal is not None:
-                self._goal.runner.reconfigure(runner)
-        later = sorted(set(changed) - RUNTIME)
-        self.get_logger().info(f"parameters {sorted(changed)} set" + (
-            f"; {later} apply from the next goal" if later else ""))
-        return SetParametersResult(successful=True)
+                self._goal.runner.reconfigure(config)
 
     # -- inputs -----------------------------------------------------------------------
     def _clock_ns(self) -> int:
