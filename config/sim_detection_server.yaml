@@ -3,7 +3,8 @@
 /**:
   ros__parameters:
     # --- all read-only (fixed at start: each description says why) ---
-    port: 8765                # TCP port on 127.0.0.1 (0: any free port, logged at start)
+    port: 0                   # TCP port on 127.0.0.1 (0: any free port, logged at start;
+                              # config/rehearsal.yaml pins the one its detector posts to)
     seed: 0                   # labeller noise seed; each frame's noise is seeded by (seed, stamp)
     noise_scale: 1.0          # multiplier of every labeller error rate (0 = perfect labeller)
     vocabulary_file: ""       # YAML of wordings per category ("" = the built-in one)

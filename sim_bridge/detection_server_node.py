@@ -51,7 +51,8 @@ class SimDetectionServer(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_detection_server")
-        port = fixed(self, "port", 8765, "TCP port on 127.0.0.1 (0: any free port, logged)", PORT,
+        port = fixed(self, "port", 0, "TCP port on 127.0.0.1 (0: any free port, logged; the "
+                     "rehearsal pins one its detector posts to)", PORT,
                      0, 65535)
         seed = fixed(self, "seed", 0, "labeller noise seed (per-frame streams)", LABELLER, 0,
                      2**31 - 1)

@@ -11,6 +11,7 @@ action, and nothing the robot's nodes read comes from ground truth. Also: every 
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -29,10 +30,20 @@ GOAL_TIMEOUT = 600.0  # s: a bound on a hang; max_steps bounds the goal
 PRIVILEGED = ("camera/segmentation/image_raw", "sim/segmentation_classes")
 
 
+def free_port() -> int:
+    """A TCP port free on the loopback now (the shipped 8765 may be taken by a user's run)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
 def start_rehearsal(processes: Processes, db: Path) -> None:
+    port = free_port()
     for spec in rehearsal_graph(max_steps=MAX_STEPS):
         extra = {"sim_bridge": {"world_seed": WORLD_SEED, "width": 160, "height": 120,
                                 "load_on_start": False},
+                 "sim_detection_server": {"port": port},
+                 "detector": {"url": f"http://127.0.0.1:{port}/detect"},
                  "memory": {"db_path": str(db)}}.get(spec.name, {})
         spec = with_parameters(spec, **extra)
         processes.start([executable(spec.executable), *spec.ros_args(CONFIG)], spec.name)
