@@ -103,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-stepped", action="store_true", help="skip the stepped baseline")
     p.add_argument("--domain-id", type=int, default=73)
     p.add_argument("--json", type=Path, default=None, help="write every run's summary here")
+    p.add_argument("--work", type=Path, default=None,
+                   help="keep each run's report folder (logs, pictures) here (default: a "
+                   "temporary folder, removed at the end)")
     args = p.parse_args(argv)
     latencies = [float(v) for v in args.latencies.split(",") if v.strip()]
     goals = [g.strip() for g in args.goals.split(",") if g.strip()]
@@ -112,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"goals {goals}, world {args.world_seed}, seed {args.seed}, {args.resolution}")
     runs: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="oval_rehearsal_") as tmp:
-        work = Path(tmp)
+        work = args.work or Path(tmp)
         plan: list[tuple[str, list[str]]] = [] if args.no_stepped else [("stepped", [])]
         plan += [(f"rehearsal {lat:g} s", ["--rehearsal", "--detector-latency", f"{lat:g}"])
                  for lat in latencies]
