@@ -19,21 +19,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 import tempfile
-import time
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from flood_memory import machine, rss_mb
+from flood import Period, flood, machine
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
+from rclpy.node import Node
 from std_msgs.msg import Header
 
 # oval_testing (test support, never installed) lives at the repository root.
@@ -41,7 +37,7 @@ sys.path.append(str(Path(__file__).resolve().parents[1]))
 
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
-from oval_ros.mission.graph import executable, ros_environment
+from oval_ros.mission.graph import executable
 from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
@@ -54,17 +50,6 @@ from oval_testing.synthetic import Wall, box_room, render_depth
 
 CAMERA_FRAME, MAP_FRAME = "camera_depth_optical_frame", "map"
 N_VIEWS = 72  # one turn in 5 degree steps
-
-
-@dataclass
-class Period:
-    """One reporting period."""
-
-    t_end: float
-    published: int
-    handled: int
-    lag_frames: int
-    rss_mb: float
 
 
 class TurningCamera:
@@ -94,72 +79,24 @@ class TurningCamera:
                                            pose=pose)}
 
 
-def flood(args: argparse.Namespace) -> list[Period]:
+def flood_mapping(args: argparse.Namespace) -> list[Period]:
     """Run the mapping node under the flood; the periods' figures."""
     work = Path(tempfile.mkdtemp(prefix="oval_flood_mapping_"))
-    env = ros_environment(args.domain_id, work / "log")
-    log = (work / "mapping.log").open("wb")
-    proc = subprocess.Popen(
-        [executable("mapping"), "--ros-args", "-p", f"pixel_stride:={args.stride}",
-         "-p", f"map_dir:={work / 'maps'}"],
-        stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    context = Context()
-    rclpy.init(context=context, domain_id=args.domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("flood_mapping_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    handled: list[int] = []
-
-    def on_map(msg: OccupancyGrid) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        if stamp and (not handled or stamp != handled[-1]):
-            handled.append(stamp)
-
-    node.create_subscription(OccupancyGrid, "map", on_map, qos.LATCHED)
     camera = TurningCamera(args.width, args.height)
-    pubs = {topic: node.create_publisher(type(msg), topic, qos.SENSOR_PUB)
-            for topic, msg in camera.messages(0, 0).items()}
-    periods: list[Period] = []
-    try:
-        deadline = time.monotonic() + 60.0
-        while not all(node.count_subscribers(t) for t in pubs):
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError(f"mapping node not subscribed; log in {work}")
-            executor.spin_once(timeout_sec=0.1)
-        published: list[int] = []
-        period_s = 1.0 / args.rate
-        start = time.monotonic()
-        next_frame, next_report = start, start + args.every
-        counted = 0
-        while len(periods) < math.ceil(args.duration / args.every):
-            now = time.monotonic()
-            if now >= next_frame:
-                stamp = time.time_ns()
-                for topic, msg in camera.messages(stamp, len(published)).items():
-                    pubs[topic].publish(msg)
-                published.append(stamp)
-                # A late publisher does not catch up in a burst: a camera drops frames.
-                next_frame = max(next_frame + period_s, now)
-            if now >= next_report:
-                newest = max(handled, default=0)
-                periods.append(Period(
-                    round(now - start, 1), len(published) - sum(p.published for p in periods),
-                    len(handled) - counted, sum(1 for s in published if s > newest),
-                    round(rss_mb(proc.pid), 1)))
-                counted = len(handled)
-                print(f"  {periods[-1]}", flush=True)
-                next_report += args.every
-            executor.spin_once(timeout_sec=max(0.0, min(next_frame, next_report)
-                                               - time.monotonic()))
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        context.try_shutdown()
-        proc.terminate()
-        proc.wait(timeout=30)
-        log.close()
-    return periods
+
+    def watch(node: Node, handled: list[int]) -> Callable[[], int | None]:
+        def on_map(msg: OccupancyGrid) -> None:
+            stamp = stamp_to_ns(msg.header.stamp)
+            if stamp and (not handled or stamp != handled[-1]):
+                handled.append(stamp)
+        node.create_subscription(OccupancyGrid, "map", on_map, qos.LATCHED)
+        return lambda: None
+
+    command = [executable("mapping"), "--ros-args", "-p", f"pixel_stride:={args.stride}",
+               "-p", f"map_dir:={work / 'maps'}"]
+    return flood(command, work, args.domain_id,
+                 lambda stamp, index, _: camera.messages(stamp, index), watch,
+                 args.duration, args.every, args.rate)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -180,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"flood: {args.width}x{args.height} depth at {args.rate:g} Hz for "
           f"{args.duration:g} s, mapping pixel_stride {args.stride}, a line every "
           f"{args.every:g} s", flush=True)
-    periods = flood(args)
+    periods = flood_mapping(args)
     print("\n| t (s) | frames published | frames handled | handled % | lag (frames) | RSS (MB) |")
     print("|---|---|---|---|---|---|")
     for r in periods:

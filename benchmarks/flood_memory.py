@@ -18,29 +18,23 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
-import subprocess
-import sys
 import tempfile
-import time
-from dataclasses import asdict, dataclass
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
+from flood import Period, flood, machine
 from geometry_msgs.msg import PoseStamped
 from oval_interfaces.msg import Detection, Detections, MemoryEntryArray
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
+from rclpy.node import Node
 from sensor_msgs.msg import RegionOfInterest
 from std_msgs.msg import Header
 
 from oval_ros import qos
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
-from oval_ros.mission.graph import executable, ros_environment
+from oval_ros.mission.graph import executable
 from oval_ros.robot import DEFAULT_ROBOT
 from oval_ros.ros_convert import (
     intrinsics_to_camera_info,
@@ -52,36 +46,6 @@ from oval_ros.ros_convert import (
 
 CAMERA_FRAME, MAP_FRAME = "camera_color_optical_frame", "map"
 LABELS = ("cup", "chair", "potted plant", "tv")
-
-
-@dataclass
-class Period:
-    """One reporting period."""
-
-    t_end: float
-    published: int
-    handled: int
-    lag_frames: int
-    rss_mb: float
-    entries: int
-
-
-def machine() -> str:
-    """The machine the figures come from."""
-    load = " ".join(f"{v:.1f}" for v in os.getloadavg())
-    return (f"{platform.machine()} | {' '.join(platform.uname()[:3])} | {os.cpu_count()} "
-            f"CPUs | Python {sys.version.split()[0]} | load {load}")
-
-
-def rss_mb(pid: int) -> float:
-    """Resident set size of a process (MB), 0 when it is gone."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return 0.0
 
 
 class Camera:
@@ -120,77 +84,31 @@ class Camera:
                 "detections": Detections(header=cam, detections=self.detections)}
 
 
-def flood(args: argparse.Namespace) -> list[Period]:
-    """Run the memory node under the flood; the periods' figures."""
+def flood_memory(args: argparse.Namespace) -> list[Period]:
+    """Run the memory node under the flood; the periods' figures (extra: memory entries)."""
     work = Path(tempfile.mkdtemp(prefix="oval_flood_"))
-    env = ros_environment(args.domain_id, work / "log")
-    log = (work / "memory.log").open("wb")
-    proc = subprocess.Popen(
-        [executable("memory"), "--ros-args", "-p", f"db_path:={work / 'memory.sqlite'}",
-         "-p", f"reliable_sensors:={str(args.reliable).lower()}"],
-        stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    context = Context()
-    rclpy.init(context=context, domain_id=args.domain_id,
-               signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("flood_probe", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    handled: list[int] = []
-    entries = [0]
-
-    def on_snapshot(msg: MemoryEntryArray) -> None:
-        entries[0] = len(msg.entries)
-
-    def on_change(msg: MemoryEntryArray) -> None:
-        if msg.header.stamp.sec or msg.header.stamp.nanosec:  # not the start-up message
-            handled.append(stamp_to_ns(msg.header.stamp))
-
-    node.create_subscription(MemoryEntryArray, "memory/entries", on_snapshot, qos.LATCHED)
-    node.create_subscription(MemoryEntryArray, "memory/changes", on_change, qos.CHANGES)
     camera = Camera(args.width, args.height)
-    pubs = {topic: node.create_publisher(type(msg), topic, qos.SENSOR_PUB)
-            for topic, msg in camera.messages(0, 0.0).items()}
-    periods: list[Period] = []
-    try:
-        deadline = time.monotonic() + 60.0
-        while not all(node.count_subscribers(t) for t in pubs):
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError(f"memory node not subscribed; log in {work}")
-            executor.spin_once(timeout_sec=0.1)
-        published: list[int] = []
-        period_s = 1.0 / args.rate
-        start = time.monotonic()
-        next_frame, next_report = start, start + args.every
-        counted = 0
-        while len(periods) < math.ceil(args.duration / args.every):
-            now = time.monotonic()
-            if now >= next_frame:
-                stamp = time.time_ns()
-                yaw = 0.3 * math.sin(0.2 * (now - start))
-                for topic, msg in camera.messages(stamp, yaw).items():
-                    pubs[topic].publish(msg)
-                published.append(stamp)
-                # A late publisher does not catch up in a burst: a camera drops frames.
-                next_frame = max(next_frame + period_s, now)
-            if now >= next_report:
-                newest = max(handled, default=0)
-                periods.append(Period(
-                    round(now - start, 1), len(published) - sum(p.published for p in periods),
-                    len(handled) - counted, sum(1 for s in published if s > newest),
-                    round(rss_mb(proc.pid), 1), entries[0]))
-                counted = len(handled)
-                print(f"  {periods[-1]}", flush=True)
-                next_report += args.every
-            executor.spin_once(timeout_sec=max(0.0, min(next_frame, next_report)
-                                               - time.monotonic()))
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        context.try_shutdown()
-        proc.terminate()
-        proc.wait(timeout=30)
-        log.close()
-    return periods
+
+    def watch(node: Node, handled: list[int]) -> Callable[[], int | None]:
+        entries = [0]
+
+        def on_snapshot(msg: MemoryEntryArray) -> None:
+            entries[0] = len(msg.entries)
+
+        def on_change(msg: MemoryEntryArray) -> None:
+            if msg.header.stamp.sec or msg.header.stamp.nanosec:  # not the start-up message
+                handled.append(stamp_to_ns(msg.header.stamp))
+
+        node.create_subscription(MemoryEntryArray, "memory/entries", on_snapshot, qos.LATCHED)
+        node.create_subscription(MemoryEntryArray, "memory/changes", on_change, qos.CHANGES)
+        return lambda: entries[0]
+
+    command = [executable("memory"), "--ros-args", "-p",
+               f"db_path:={work / 'memory.sqlite'}",
+               "-p", f"reliable_sensors:={str(args.reliable).lower()}"]
+    return flood(command, work, args.domain_id,
+                 lambda stamp, _, t: camera.messages(stamp, 0.3 * math.sin(0.2 * t)), watch,
+                 args.duration, args.every, args.rate)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -211,12 +129,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"flood: {args.width}x{args.height} at {args.rate:g} Hz for {args.duration:g} s, "
           f"a line every {args.every:g} s, memory subscribing "
           f"{'reliably' if args.reliable else 'best effort (the default)'}", flush=True)
-    periods = flood(args)
+    periods = flood_memory(args)
     print("\n| t (s) | frames published | frames handled | lag (frames) | RSS (MB) | entries |")
     print("|---|---|---|---|---|---|")
     for r in periods:
         print(f"| {r.t_end:.0f} | {r.published} | {r.handled} | {r.lag_frames} | "
-              f"{r.rss_mb:.0f} | {r.entries} |")
+              f"{r.rss_mb:.0f} | {r.extra} |")
     print(f"machine at the end: {machine()}")
     if args.json is not None:
         args.json.write_text(json.dumps([asdict(r) for r in periods], indent=1))

@@ -57,6 +57,17 @@ def wait_until(predicate: Callable[[], bool], timeout: float, step: Callable[[],
     return predicate()
 
 
+def flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested YAML keys as ROS names them (``robot: {radius: ..}`` -> ``robot.radius``)."""
+    flat: dict[str, Any] = {}
+    for key, value in section.items():
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
 def teardown_cut() -> str:
     """What run_node's GIL-free watchdog prints before it exits 1 (a teardown hung inside
     rmw): faulthandler's header for its timeout (imported late: conftest needs no ROS)."""

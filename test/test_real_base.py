@@ -27,7 +27,7 @@ from typing import Any
 import pytest
 import yaml
 from action_msgs.msg import GoalStatus
-from conftest import ROOT, Probe, Processes, clean_exit, executable
+from conftest import ROOT, Probe, Processes, clean_exit, executable, flatten
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from oval_interfaces.action import FindObject
@@ -303,17 +303,6 @@ def check_profile(file: str, graph: list[NodeSpec], processes: Processes, probe:
         for param, value in zip(shipped, values, strict=True):
             assert parameter_value_to_python(value) == pytest.approx(shipped[param]), (
                 name, param)
-
-
-def flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested YAML keys as ROS names them (``robot: {radius: ..}`` -> ``robot.radius``)."""
-    flat: dict[str, Any] = {}
-    for key, value in section.items():
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 @pytest.mark.skipif(not os.environ.get("OVAL_SLOW_TESTS"), reason="two goals on the cmd_vel "

@@ -11,12 +11,11 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, flatten
 
 from oval_ros.geometry import camera_pose_matrix, make_transform, rot_z
 from oval_ros.robot import DEFAULT_ROBOT, CameraMount, RobotDescription
@@ -55,16 +54,6 @@ def copies(source: str) -> list[str]:
     found += [f"literal default {m.group(0)!r}" for m in LITERAL_DEFAULT.finditer(source)]
     found += [f"literal FOV {m.group(0)!r}" for m in LITERAL_FOV.finditer(source)]
     return found
-
-
-def flatten(section: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in section.items():
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{prefix}{key}."))
-        else:
-            flat[prefix + key] = value
-    return flat
 
 
 # -- robot.py -------------------------------------------------------------------------
