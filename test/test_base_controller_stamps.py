@@ -4,7 +4,7 @@ again (a restarted driver), must not leave the installed base_controller without
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time
-from conftest import Probe, Processes
+from conftest import Probe, Processes, wait_until
 from nav_msgs.msg import Odometry
 from oval_interfaces.srv import ExecuteAction
 from std_msgs.msg import Header
@@ -39,5 +39,14 @@ def test_odometry_time_starting_again_clears_the_history(
     rig.base.pub_odom.publish(restarted)
     assert probe.wait(lambda: "odometry history cleared" in processes.log_text(
         "base_controller"), 10), processes.log_text("base_controller")
-    turned = _call(probe, rig.client, ExecuteAction.Request.TURN_RIGHT)
-    assert turned.success and not turned.collided, turned.message
+    # An action sent before the next genuine message is refused for stale odometry (the
+    # newest sample is the restarted one): rightly. The genuine stream is taken again.
+    answers = []
+
+    def turned() -> bool:
+        answers.append(_call(probe, rig.client, ExecuteAction.Request.TURN_RIGHT))
+        return bool(answers[-1].success)
+
+    assert wait_until(turned, 10, lambda: probe.wait(lambda: False, 0.1)), answers[-1].message
+    assert not answers[-1].collided
+    assert all("old at the start" in a.message for a in answers[:-1]), answers
