@@ -31,8 +31,10 @@ def test_a_sigint_storm_ends_every_node_cleanly(tmp_path: Path) -> None:
         f"{o.node} at {o.delay:.2f} s: exit {o.code}, last Twist {o.last_twist}\n"
         + (o.log.read_text(errors="replace")[-2000:] if o.log else "") for o in failures)
     assert not failures, details
-    base = report.by_node()["base_controller"]
-    assert any(o.twists for o in base), "no run of the base controller sent a Twist"
+    # Whether a base_controller run was interrupted mid-action depends on how fast it starts
+    # on a loaded machine (none of 6 did once in a fresh clone's suite): the table says; the
+    # deterministic mid-action case is test_base_controller_node's
+    # test_shutdown_mid_action_sends_zero_twist (SIGINT while a Twist is non-zero).
 
 
 def _ignoring_sigint() -> None:  # in the child before exec: what `cmd &` in a script does
