@@ -111,6 +111,25 @@ class Probe:
         assert self.wait(future.done, timeout), f"no response from {client.srv_name}"
         return future.result()
 
+    def call_idempotent(self, client: Any, request: Any, timeout: float = 60.0,
+                        resend: float = 5.0) -> Any:
+        """:meth:`call` for a request that may be sent twice, sent again every ``resend``
+        seconds: the first request to a server that has just started can be lost while
+        its response reader is not matched yet, although the service reads as ready."""
+        assert self.wait(client.service_is_ready, timeout), f"service {client.srv_name} absent"
+        futures = [client.call_async(request)]
+
+        def answered() -> bool:
+            if any(f.done() for f in futures):
+                return True
+            if self.wait(lambda: any(f.done() for f in futures), resend):
+                return True
+            futures.append(client.call_async(request))
+            return False
+
+        assert wait_until(answered, timeout, lambda: None), f"no response from {client.srv_name}"
+        return next(f for f in futures if f.done()).result()
+
     def close(self) -> None:
         """Destroy the node and shut the private context down."""
         self.executor.shutdown()
