@@ -104,27 +104,25 @@ class Probe:
         """Spin until ``predicate`` holds or the timeout passes."""
         return wait_until(predicate, timeout, self.spin_once)
 
-    def call(self, client: Any, request: Any, timeout: float = 60.0) -> Any:
-        """Call a service and wait for the response (waits for the server first)."""
-        assert self.wait(client.service_is_ready, timeout), f"service {client.srv_name} absent"
-        future = client.call_async(request)
-        assert self.wait(future.done, timeout), f"no response from {client.srv_name}"
-        return future.result()
+    def call(self, client: Any, request: Any, timeout: float = 60.0,
+             resend: float | None = 10.0) -> Any:
+        """Call a service and wait for the response (waits for the server first).
 
-    def call_idempotent(self, client: Any, request: Any, timeout: float = 60.0,
-                        resend: float = 5.0) -> Any:
-        """:meth:`call` for a request that may be sent twice, sent again every ``resend``
-        seconds: the first request to a server that has just started can be lost while
-        its response reader is not matched yet, although the service reads as ready."""
+        The request is sent again every ``resend`` seconds until one is answered: Fast DDS
+        drops a response when the server has not matched the client's response reader yet,
+        which happens to the first request to a server that has just started although the
+        service reads as ready. ``resend=None`` for a request that must not be sent twice
+        (send an idempotent one on the same client first)."""
         assert self.wait(client.service_is_ready, timeout), f"service {client.srv_name} absent"
         futures = [client.call_async(request)]
 
         def answered() -> bool:
             if any(f.done() for f in futures):
                 return True
-            if self.wait(lambda: any(f.done() for f in futures), resend):
+            if self.wait(lambda: any(f.done() for f in futures), resend or timeout):
                 return True
-            futures.append(client.call_async(request))
+            if resend is not None:
+                futures.append(client.call_async(request))
             return False
 
         assert wait_until(answered, timeout, lambda: None), f"no response from {client.srv_name}"

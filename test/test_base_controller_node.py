@@ -140,7 +140,9 @@ def _yaw(pose: Any) -> float:
 
 
 def _call(probe: Probe, client: Any, action: int, timeout: float = 15.0) -> Any:
-    return probe.call(client, ExecuteAction.Request(action=action), timeout)
+    # Only STOP may be sent twice: a move sent again would move the base twice.
+    resend = 10.0 if action == ExecuteAction.Request.STOP else None
+    return probe.call(client, ExecuteAction.Request(action=action), timeout, resend)
 
 
 def test_turn_and_forward_end_within_tolerance(

@@ -95,7 +95,7 @@ def test_crafted_map_requests_leave_the_mapping_node_serving(
         "mapping")
 
     # The round trip still works: save under a new name (and again with overwrite), load.
-    saved = probe.call(save, MapFile.Request(path="floors/copy"))
+    saved = probe.call(save, MapFile.Request(path="floors/copy"), resend=None)
     assert saved.success and "'floors/copy.yaml'" in saved.message, saved.message
     again = probe.call(save, MapFile.Request(path="floors/copy", overwrite=True))
     assert again.success, again.message

@@ -106,7 +106,7 @@ def test_map_from_synthetic_frames_bad_input_and_files(
     # Save as Nav2 map_saver files, clear, load back: the same cells come back.
     saved = np.asarray(maps[-1].data, dtype=np.int8)
     save = probe.node.create_client(MapFile, "map/save")
-    answer = probe.call(save, MapFile.Request(path=str(tmp_path / "flat")))
+    answer = probe.call(save, MapFile.Request(path=str(tmp_path / "flat"), overwrite=True))
     assert answer.success, answer.message
     assert (tmp_path / "flat.pgm").is_file() and (tmp_path / "flat.yaml").is_file()
     assert probe.call(probe.node.create_client(Trigger, "map/clear"), Trigger.Request()).success

@@ -111,16 +111,18 @@ def test_insert_query_remove_and_restart(
     assert list(again.entries[0].labels) == ["grey couch"] and again.entries[0].extent > 0.0
     # "Entry N is not a sofa": its sofa evidence goes, the object stays (a real object).
     reject = probe.node.create_client(RejectMemoryEntry, "memory/reject")
-    answer = probe.call(reject, RejectMemoryEntry.Request(id=entry.id, goal="sofa",
-                                                          synonyms=["couch"]))
-    assert answer.success and list(answer.discounted) == ["grey couch"], answer.message
+    # Refusals first: they may be sent twice; the rejection itself must not be.
     assert not probe.call(reject, RejectMemoryEntry.Request(id=999, goal="sofa")).success
+    answer = probe.call(reject, RejectMemoryEntry.Request(id=entry.id, goal="sofa",
+                                                          synonyms=["couch"]), resend=None)
+    assert answer.success and list(answer.discounted) == ["grey couch"], answer.message
     assert not probe.call(reject, RejectMemoryEntry.Request(id=entry.id, goal="wall")).success
     assert not probe.call(query2, QueryMemory.Request(goal="couch")).entries
     assert probe.wait(lambda: bool(entries) and any(
         e.rejections == 1 for e in entries[-1].entries), 30)
     remove = probe.node.create_client(RemoveMemoryEntry, "memory/remove")
-    assert probe.call(remove, RemoveMemoryEntry.Request(id=entry.id)).success
+    assert not probe.call(remove, RemoveMemoryEntry.Request(id=999)).success
+    assert probe.call(remove, RemoveMemoryEntry.Request(id=entry.id), resend=None).success
     assert not probe.call(remove, RemoveMemoryEntry.Request(id=entry.id)).success
     save = probe.node.create_client(MemoryStore, "memory/save")
     assert not probe.call(save, MemoryStore.Request(scene_key="other")).success

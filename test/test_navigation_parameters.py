@@ -64,7 +64,8 @@ def test_read_only_and_invalid_values_are_refused_valid_ones_applied(
                              qos.LATCHED)
     request = node.create_client(RequestGoal, "navigation/request_goal")
     began = time.monotonic()
-    assert probe.call(request, RequestGoal.Request(goal="cup")).accepted
+    assert not probe.call(request, RequestGoal.Request(goal="  ")).accepted  # may go twice
+    assert probe.call(request, RequestGoal.Request(goal="cup"), resend=None).accepted
     assert probe.wait(lambda: bool(statuses) and statuses[-1].state == NavigationStatus.STATE_DONE,
                       25.0), processes.log_text("navigation")[-2000:]
     done = statuses[-1]

@@ -236,7 +236,7 @@ def test_memory_label_limit_applies_to_the_next_query(
     node = probe.node
     query = node.create_client(QueryMemory, "memory/query")
     setter = node.create_client(SetParameters, "/memory/set_parameters")
-    assert probe.call_idempotent(query, QueryMemory.Request(goal="armchair")).success, \
+    assert probe.call(query, QueryMemory.Request(goal="armchair")).success, \
         processes.log_text("memory")
     assert set_params(probe, setter, {"max_label_length": 4})["max_label_length"].successful
     answer = probe.call(query, QueryMemory.Request(goal="armchair"))

@@ -51,13 +51,16 @@ def test_step_publishes_consistent_frames(sim_graph: Processes, probe: Probe) ->
     x0, y0 = first.pose.position.x, first.pose.position.y
     # Turn until forward is free, then move: the pose must advance by 0.25 m.
     for _ in range(12):
-        moved = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD))
+        moved = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.MOVE_FORWARD),
+                           resend=None)
         if not moved.collided:
             break
-        probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
+        probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT),
+                   resend=None)
     assert not moved.collided
     x1, y1 = moved.pose.position.x, moved.pose.position.y
-    turned = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT))
+    turned = probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT),
+                        resend=None)
     assert turned.success and turned.step_count == moved.step_count + 1
     assert (turned.pose.position.x, turned.pose.position.y) == (x1, y1)
     yaw = lambda q: 2 * math.atan2(q.z, q.w)  # noqa: E731
@@ -117,7 +120,8 @@ def test_step_before_reset_and_absurd_resolution_are_refused(
     assert not refused.success and "reset" in refused.message
     reset = probe.node.create_client(SimReset, "sim/reset")
     assert probe.call(reset, SimReset.Request(world_seed=4)).success
-    assert probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT)).success
+    assert probe.call(step, ExecuteAction.Request(action=ExecuteAction.Request.TURN_LEFT),
+                      resend=None).success
     absurd = processes.start([executable("sim_bridge"), "--ros-args", "-p", "width:=100000"],
                              "absurd_sim")
     assert absurd.wait(timeout=60) != 0
