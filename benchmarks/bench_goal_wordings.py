@@ -16,8 +16,8 @@ import time
 
 from oval_ros.goals.embedding import ConceptMatcher
 from oval_ros.goals.resolution import GoalResolver
+from oval_ros.goals.synonyms import LayerUnavailableError, SynonymProvider, WordNetLayer
 from oval_ros.goals.wordings import judge, load_wordings, summarise
-from oval_ros.memory.synonyms import LayerUnavailableError, SynonymProvider, WordNetLayer
 
 
 def configurations() -> dict[str, GoalResolver]:

@@ -22,13 +22,13 @@ import numpy as np
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, camera_pose_matrix
 from oval_ros.goals.embedding import ConceptMatcher
+from oval_ros.goals.labels import LabelPreprocessor
 from oval_ros.goals.resolution import GoalResolver
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.memory.entry import MemoryEntry
 from oval_ros.memory.matching import AssociationConfig, AssociationMode
-from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, query
 from oval_ros.memory.store import MemoryConfig, MemoryStore
-from oval_ros.memory.synonyms import SynonymProvider
 from oval_ros.robot import DEFAULT_ROBOT
 
 K = CameraIntrinsics.from_hfov(640, 480, DEFAULT_ROBOT.sensor.hfov)

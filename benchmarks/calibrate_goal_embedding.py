@@ -17,8 +17,8 @@ import numpy as np
 import yaml
 
 from oval_ros.goals.embedding import DEFAULT_CACHE, ConceptMatcher, calibrate
-from oval_ros.memory.preprocess import DATA_DIR
-from oval_ros.memory.synonyms import LexiconLayer
+from oval_ros.goals.labels import DATA_DIR
+from oval_ros.goals.synonyms import LexiconLayer
 
 
 def main() -> None:

@@ -69,7 +69,7 @@ fi
 #    where nltk reads it ($NLTK_DATA, set by scripts/env.sh). Skipped when not installed.
 if [ -f /usr/share/wordnet/data.noun ] && [ -f /usr/share/wordnet/index.sense ]; then
   if ! stage_done wordnet "$pkg_hash"; then
-    "$venv/bin/python" -c "from pathlib import Path; from oval_ros.memory.synonyms import \
+    "$venv/bin/python" -c "from pathlib import Path; from oval_ros.goals.synonyms import \
 prepare_wordnet_data as p; p(Path('$venv/share/nltk_data'))"
     mark_done wordnet "$pkg_hash"
   fi

@@ -21,10 +21,10 @@ from oval_ros.benchmark.methods import (
     method_config,
     set_path,
 )
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.scoring import nearest_frontier
 from oval_ros.memory.matching import AssociationMode
-from oval_ros.memory.synonyms import SynonymProvider
 from oval_ros.navigation import agent as agent_module
 from oval_ros.navigation.agent import FrontierPolicy
 from sim_bridge.episodes import Episode, generate_objectnav_episodes

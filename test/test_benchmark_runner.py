@@ -21,7 +21,7 @@ from oval_ros.benchmark.episode import (
 from oval_ros.benchmark.pictures import PictureRequest, picture_name
 from oval_ros.benchmark.records import EpisodeRecord
 from oval_ros.benchmark.runner import execute, make_tasks, run_benchmark
-from oval_ros.memory.synonyms import WordNetLayer
+from oval_ros.goals.synonyms import WordNetLayer
 from sim_bridge.episodes import (
     Dataset,
     Episode,

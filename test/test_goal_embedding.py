@@ -16,7 +16,7 @@ from oval_ros.goals.embedding import (
     calibrate,
 )
 from oval_ros.goals.resolution import GoalResolver
-from oval_ros.memory.synonyms import SynonymProvider
+from oval_ros.goals.synonyms import SynonymProvider
 
 GROUPS = [("cup", "mug"), ("sofa", "couch"), ("bed", "cot")]
 

@@ -6,7 +6,7 @@ import pytest
 
 from oval_ros.goals.parsing import parse_goal
 from oval_ros.goals.resolution import PARSED, GoalResolver
-from oval_ros.memory.synonyms import LexiconLayer, SynonymProvider
+from oval_ros.goals.synonyms import LexiconLayer, SynonymProvider
 from sim_bridge.labeller import load_vocabulary
 
 LEXICON = LexiconLayer()

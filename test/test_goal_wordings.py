@@ -8,8 +8,8 @@ import pytest
 
 from oval_ros.goals.embedding import ConceptMatcher
 from oval_ros.goals.resolution import GoalResolver
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.goals.wordings import judge, load_wordings, summarise, wording_for
-from oval_ros.memory.synonyms import SynonymProvider
 from sim_bridge.labeller import load_vocabulary
 
 KINDS = {"other", "variant", "noise", "article", "modifier", "plural", "typo", "negative"}

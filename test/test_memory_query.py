@@ -8,11 +8,11 @@ from functools import partial
 import numpy as np
 import pytest
 
+from oval_ros.goals.labels import LabelPreprocessor
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.memory.entry import MemoryEntry, top_label
 from oval_ros.memory.kmp import kmp_contains, kmp_find_all, names_head, prefix_function
-from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, QueryConfig, query, rank_entries
-from oval_ros.memory.synonyms import SynonymProvider
 
 
 def test_prefix_function_hand_computed() -> None:

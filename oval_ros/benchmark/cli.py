@@ -38,8 +38,8 @@ from oval_ros.benchmark.pictures import FAILURES_DIR, PictureRequest
 from oval_ros.benchmark.progress import Progress
 from oval_ros.benchmark.report import RunInfo, machine_description, write_outputs
 from oval_ros.benchmark.runner import EXECUTORS, make_tasks, run_benchmark
+from oval_ros.goals.synonyms import WordNetLayer
 from oval_ros.goals.wordings import DEFAULT_WORDINGS
-from oval_ros.memory.synonyms import WordNetLayer
 from sim_bridge.episodes import Dataset, load_dataset
 
 TABLE_METHODS = ("oval", "vlfm-like", "goat-like", "no-footprint", "no-distance",

@@ -35,15 +35,15 @@ from oval_ros.benchmark.metrics import failure_cause
 from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
 from oval_ros.benchmark.records import TIMED_MODULES, EpisodeRecord
 from oval_ros.detections import Detection
-from oval_ros.goals.wordings import load_wordings, wording_for
-from oval_ros.memory.concepts import LabelConcepts
-from oval_ros.memory.preprocess import normalise_label
-from oval_ros.memory.synonyms import (
+from oval_ros.goals.concepts import LabelConcepts
+from oval_ros.goals.labels import normalise_label
+from oval_ros.goals.synonyms import (
     LexiconLayer,
     SynonymProvider,
     SynonymResult,
     WordNetLayer,
 )
+from oval_ros.goals.wordings import load_wordings, wording_for
 from oval_ros.navigation.agent import AgentConfig
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Candidate, EndReason, TargetKind

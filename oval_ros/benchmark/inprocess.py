@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 from oval_ros.actions import Action
 from oval_ros.goals.embedding import shared_matcher
 from oval_ros.goals.resolution import GoalResolver
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.mapping.frontiers import FrontierConfig
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.scoring import CooccurrenceTable
 from oval_ros.memory.store import MemoryConfig, MemoryStore
-from oval_ros.memory.synonyms import SynonymProvider
 from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent, episode_seed
 from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
 from oval_ros.navigation.percept import EpisodeOutcome, Percept

@@ -30,9 +30,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from oval_ros.goals.labels import normalise_label
+from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.memory.kmp import names_head
-from oval_ros.memory.preprocess import normalise_label
-from oval_ros.memory.synonyms import SynonymProvider
 from sim_bridge.world import ObjectInstance, Part
 
 

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from oval_ros.memory.preprocess import DATA_DIR
+from oval_ros.goals.labels import DATA_DIR
 
 # The lexicon's term vectors, precomputed (benchmarks/calibrate_goal_embedding.py
 # --write-cache): computing them takes 1.5 s on an idle core and far longer on a busy

@@ -4,7 +4,7 @@ Rules, applied in this order (each one tested on its own in test/test_goal_parsi
 
 1. **Possessives**: a word ending in "'s" / "’s" / "s'" names an owner and is dropped
    ("Bob's mug" -> "mug"; "the kids' bed" -> "the bed").
-2. **Normalisation** as for labels (:func:`oval_ros.memory.preprocess.normalise_label`):
+2. **Normalisation** as for labels (:func:`oval_ros.goals.labels.normalise_label`):
    dotted abbreviations are joined first ("T.V." -> "tv", "w.c." -> "wc"); then
    lowercase; every run of characters other than letters and digits (punctuation,
    hyphens, whitespace) becomes one space ("night-stand" -> "night stand"); plural words
@@ -29,7 +29,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from oval_ros.memory.preprocess import normalise_label
+from oval_ros.goals.labels import normalise_label
 
 _POSSESSIVE = re.compile(r"\b[\w-]+(?:['’]s|s['’])(?=\s|$)", re.IGNORECASE)
 _DOTTED = re.compile(r"(?<![\w.])(?:[a-z]\.){2,}(?![\w])", re.IGNORECASE)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from oval_ros.goals.embedding import ConceptMatch, ConceptMatcher, EmbeddingUnavailableError
 from oval_ros.goals.parsing import ParsedGoal, parse_goal
 from oval_ros.goals.spelling import SpellingCorrector
-from oval_ros.memory.synonyms import LayerUnavailableError, SynonymProvider, WordNetLayer
+from oval_ros.goals.synonyms import LayerUnavailableError, SynonymProvider, WordNetLayer
 
 PARSED = "parsed"  # the layer name of the head itself
 

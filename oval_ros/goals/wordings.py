@@ -17,8 +17,8 @@ from pathlib import Path
 
 import yaml
 
+from oval_ros.goals.labels import DATA_DIR, normalise_label
 from oval_ros.goals.resolution import GoalResolver, ResolvedGoal
-from oval_ros.memory.preprocess import DATA_DIR, normalise_label
 
 DEFAULT_WORDINGS = DATA_DIR / "goal_wordings.yaml"
 

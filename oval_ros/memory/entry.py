@@ -95,7 +95,7 @@ def _heaviest(weights: dict[str, float]) -> str:
 
 def top_label(labels: dict[str, float], concept: Callable[[str], str] | None = None) -> str:
     """S_i: the label with the most evidence; with ``concept`` (label -> the concept it
-    names, see :mod:`oval_ros.memory.concepts`) the heaviest label of the concept with the
+    names, see :mod:`oval_ros.goals.concepts`) the heaviest label of the concept with the
     most summed evidence, so "sofa" + "brown sofa" + "couch" outweigh one "coffee table"."""
     if concept is None:
         return _heaviest(labels)

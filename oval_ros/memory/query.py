@@ -23,9 +23,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from operator import attrgetter
 
+from oval_ros.goals.labels import LabelPreprocessor, normalise_label
 from oval_ros.memory.entry import MemoryEntry
 from oval_ros.memory.kmp import names_head, prefix_function
-from oval_ros.memory.preprocess import LabelPreprocessor, normalise_label
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,8 @@ from numpy.typing import NDArray
 
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
-from oval_ros.memory.concepts import default_concepts
+from oval_ros.goals.concepts import default_concepts
+from oval_ros.goals.labels import LabelConfig, LabelPreprocessor
 from oval_ros.memory.descriptors import (
     Box,
     DescriptorConfig,
@@ -70,7 +71,6 @@ from oval_ros.memory.matching import (
     sizes_compatible,
 )
 from oval_ros.memory.persistence import MemoryDB
-from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import LabelIndex, QueryConfig, QueryResult, labels_naming, query
 from oval_ros.memory.spatial import SpatialGrid
 from oval_ros.robot import DEFAULT_ROBOT

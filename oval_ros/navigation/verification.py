@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from oval_ros.detections import Detection
+from oval_ros.goals.labels import normalise_label
 from oval_ros.memory.kmp import names_head
-from oval_ros.memory.preprocess import normalise_label
 from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointConfig
 
 

@@ -13,11 +13,11 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
 
+from oval_ros.goals.concepts import default_concepts
+from oval_ros.goals.labels import LabelConfig, LabelPreprocessor
 from oval_ros.mapping.frontiers import Frontier, FrontierConfig, extract_frontiers
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.memory.concepts import default_concepts
 from oval_ros.memory.entry import EvidenceConfig, MemoryEntry, reject_terms
-from oval_ros.memory.preprocess import LabelConfig, LabelPreprocessor
 from oval_ros.memory.query import (
     LabelIndex,
     QueryConfig,

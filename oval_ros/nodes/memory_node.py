@@ -37,16 +37,16 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros import qos
 from oval_ros.goals.embedding import ConceptMatcher, EmbeddingConfig
+from oval_ros.goals.labels import LabelPreprocessor
 from oval_ros.goals.resolution import GoalResolver
+from oval_ros.goals.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
 from oval_ros.memory.descriptors import DescriptorConfig
 from oval_ros.memory.entry import EvidenceConfig
 from oval_ros.memory.features import FeatureConfig
 from oval_ros.memory.feed import MemoryUpdate
 from oval_ros.memory.late_join import DETECTIONS, FRAME, DetectionJoiner
 from oval_ros.memory.matching import AssociationConfig, AssociationMode
-from oval_ros.memory.preprocess import LabelPreprocessor
 from oval_ros.memory.store import MemoryConfig, MemoryStore
-from oval_ros.memory.synonyms import ChatEndpointLayer, SynonymLayer, SynonymProvider, WordNetLayer
 from oval_ros.node_kit.common import DropCounter, guard_callback, guard_service, run_node
 from oval_ros.node_kit.robot_params import declare_robot
 from oval_ros.node_kit.runtime_params import QOS_FIXED, SHARED_FRAMES, RuntimeParameters, fixed

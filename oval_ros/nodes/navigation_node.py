@@ -51,13 +51,13 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros import qos
+from oval_ros.goals.labels import LabelCheck, LabelConfig, LabelPreprocessor
 from oval_ros.goals.parsing import parse_goal
+from oval_ros.goals.synonyms import LexiconLayer
 from oval_ros.mapping.obstacle_map import ObstacleMapConfig, OccupancyExport
 from oval_ros.mapping.scoring import Choice, CooccurrenceTable, ScoringConfig
 from oval_ros.memory.entry import EvidenceConfig
 from oval_ros.memory.feed import MemoryFeed
-from oval_ros.memory.preprocess import LabelCheck, LabelConfig, LabelPreprocessor
-from oval_ros.memory.synonyms import LexiconLayer
 from oval_ros.navigation.agent import (
     AgentConfig,
     AgentRun,

@@ -5,7 +5,7 @@ An open-vocabulary detector is text-prompted, so the goal the user typed and the
 memory node resolved it to must reach it; the tagging vocabulary keeps the memory filling
 with everything else while the robot searches. The vocabulary entry :data:`LEXICON`
 stands for the concept names of the curated lexicon (``oval_ros/data/lexicon.yaml``, read
-through :class:`oval_ros.memory.synonyms.LexiconLayer`), so the list is not copied here.
+through :class:`oval_ros.goals.synonyms.LexiconLayer`), so the list is not copied here.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from oval_ros.memory.synonyms import DEFAULT_LEXICON, LexiconLayer
+from oval_ros.goals.synonyms import DEFAULT_LEXICON, LexiconLayer
 from oval_ros.perception.boxes import MAX_LABEL_CHARS
 
 # The vocabulary entry that stands for every concept name of the lexicon.

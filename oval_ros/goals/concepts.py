@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from oval_ros.memory.synonyms import LexiconLayer
+from oval_ros.goals.synonyms import LexiconLayer
 
 
 class LabelConcepts:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from oval_ros.memory.concepts import LabelConcepts, default_concepts
+from oval_ros.goals.concepts import LabelConcepts, default_concepts
+from oval_ros.goals.synonyms import LexiconLayer
 from oval_ros.memory.entry import top_label
-from oval_ros.memory.synonyms import LexiconLayer
 
 
 @pytest.mark.parametrize(("label", "concept"), [

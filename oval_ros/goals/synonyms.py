@@ -36,7 +36,7 @@ from typing import Any, Protocol
 
 import yaml
 
-from oval_ros.memory.preprocess import DATA_DIR, normalise_label
+from oval_ros.goals.labels import DATA_DIR, normalise_label
 
 DEFAULT_LEXICON = DATA_DIR / "lexicon.yaml"
 DEBIAN_WORDNET = Path("/usr/share/wordnet")

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from oval_ros.memory.synonyms import (
+from oval_ros.goals.synonyms import (
     DEBIAN_WORDNET,
     ChatEndpointLayer,
     LexiconLayer,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from oval_ros.memory.preprocess import (
+from oval_ros.goals.labels import (
     REASON_EMPTY,
     REASON_JUNK,
     REASON_NON_PRINTABLE,
