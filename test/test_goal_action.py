@@ -118,6 +118,7 @@ def test_action_result_feedback_refusals_and_cancel(
     steps = [f.feedback.steps for f in feedback]
     assert steps == sorted(steps) and steps[-1] == result.steps
     assert feedback[-1].feedback.terms == result.terms
+    assert list(result.modifiers) == [] and feedback[-1].feedback.modifiers == result.modifiers
     status = last_status(mission, "cup")
     assert (status.outcome, status.steps) == (result.outcome, result.steps)
     late = first.cancel_goal_async()

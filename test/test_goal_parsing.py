@@ -111,6 +111,9 @@ def test_typing_mistakes_resolve_through_the_spelling_layer() -> None:
     assert resolver.resolve("chain").goal == "chain"
     assert resolver.resolve("cap").goal == "cap"
     assert GoalResolver(spelling=False).resolve("toliet").goal == "toliet"
+    # The modifiers are those of the corrected text, and the search carries them.
+    room = resolver.search("bathrom toliet")
+    assert room.terms[0] == "toilet" and room.modifiers == ("bathroom",), room.describe()
 
 
 class ListedLayer:

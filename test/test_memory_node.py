@@ -89,6 +89,13 @@ def test_insert_query_remove_and_restart(
     found = probe.call(query, QueryMemory.Request(goal="sofa"))
     assert found.success and [e.id for e in found.entries] == [entry.id]
     assert "lexicon" in found.synonym_sources and "couch" in found.terms
+    assert found.known and not found.modifiers
+    # The resolution comes back whole: the modifiers the ranking preferred, and whether any
+    # layer knew the goal (an unknown one is searched for as typed).
+    grey = probe.call(query, QueryMemory.Request(goal="the grey sofa"))
+    assert grey.known and list(grey.modifiers) == ["grey"] and grey.terms[0] == "sofa"
+    odd = probe.call(query, QueryMemory.Request(goal="zorblax"))
+    assert odd.success and not odd.known and list(odd.terms) == ["zorblax"], odd.message
     assert not probe.call(query, QueryMemory.Request(goal="cupboard")).entries
     refused = probe.call(query, QueryMemory.Request(goal="   "))
     assert not refused.success and "nothing to search for" in refused.message

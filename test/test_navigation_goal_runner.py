@@ -35,7 +35,7 @@ from oval_ros.navigation.percept import EndReason, EpisodeOutcome, Percept
 CONFIG = RunnerConfig(sync_timeout=1.0, step_timeout=2.0, start_timeout=0.5)
 MS = 1_000_000  # stamps are integer nanoseconds
 NS = 1_000_000_000
-TERMS = QueryAnswer(True, "cup: lexicon", ("cup", "mug"), ("goal", "lexicon"))
+TERMS = QueryAnswer(True, "cup: lexicon", ("cup", "mug"), ("goal", "lexicon"), ("red",), True)
 
 
 class Log:
@@ -69,10 +69,11 @@ class ScriptedAgent:
         self.verifications: list[Any] = []
         self.phase = "exploring"
         self.goal = ""
+        self.preferences: tuple[str, ...] = ()
 
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
             preferences: Sequence[str] = ()) -> Generator[Action, Percept, EpisodeOutcome]:
-        self.goal = goal
+        self.goal, self.preferences = goal, tuple(preferences)
         self.percepts.append(percept)
         for i, action in enumerate(self.actions):
             seen = yield action
@@ -96,12 +97,15 @@ class Rig:
         if camera:
             self.frames.set_camera(160, 120)
         self.agent = ScriptedAgent(actions)
+        self.answers: list[QueryAnswer] = []
         self.now = 0.0
         self.runner = GoalRunner("g1", "a cup", [], self.frames, self._make_run, CONFIG,
                                  self.log, self.now, "sim/step")
 
-    def _make_run(self, resolved: str, synonyms: Sequence[str]) -> AgentRun:
-        return AgentRun(self.agent, resolved, synonyms)  # type: ignore[arg-type]
+    def _make_run(self, answer: QueryAnswer) -> AgentRun:
+        self.answers.append(answer)
+        return AgentRun(self.agent, answer.terms[0], answer.terms[1:],  # type: ignore[arg-type]
+                        answer.modifiers)
 
     def tick(self, dt: float = 0.0, query_ready: bool = True) -> Any:
         self.now += dt
@@ -133,6 +137,10 @@ def test_normal_cycle_decides_on_each_answered_frame_once_everything_arrived() -
     rig.frame(100, x=0.0)
     assert rig.start() == SendAction(Action.MOVE_FORWARD)
     assert rig.agent.goal == "cup" and rig.runner.terms == ["cup", "mug"] and rig.runner.known
+    # The memory's resolution is used whole: the run prefers what it names red (the
+    # modifiers the resolver kept after spelling correction, never re-parsed here).
+    assert rig.answers == [TERMS] and rig.runner.modifiers == ["red"]
+    assert rig.agent.preferences == ("red",)
     rig.answer(200, collided=True)
     assert rig.tick() is None and rig.runner.waiting_for == 200 * MS
     rig.frame(200, x=0.25, parts=("map", "frontiers"))
@@ -352,7 +360,7 @@ def test_refusals_and_the_step_budget() -> None:
     rig.frame(100)
     rig.tick()
     rig.runner.on_query_answer(QueryAnswer(True, "'zorb' is unknown to every layer",
-                                           ("zorb",), ("goal",)))
+                                           ("zorb",), ("goal",), (), False))
     assert rig.tick() == SendAction(Action.MOVE_FORWARD) and not rig.runner.known
     assert any("unknown to every synonym layer" in w for w in rig.log.warnings)
     rig.answer(200)

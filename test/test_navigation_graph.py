@@ -81,15 +81,16 @@ def test_bad_goals_busy_and_cancel(mission: MissionClient, processes: Processes)
                         ("please find the wall", "junk")):
         answer = mission.call(mission.request, RequestGoal.Request(goal=bad))
         assert not answer.accepted and reason in answer.reason, (bad[:20], answer.reason)
-    first = mission.call(mission.request, RequestGoal.Request(goal="bathtub"))
+    first = mission.call(mission.request, RequestGoal.Request(goal="the white bathtub"))
     assert first.accepted and first.goal_id
     busy = mission.call(mission.request, RequestGoal.Request(goal="toilet"))
     assert not busy.accepted and "busy" in busy.reason
     mission.wait(lambda: bool(mission.status) and mission.status[-1].goal_id == first.goal_id
                  and mission.status[-1].steps > 2, 60.0, "the goal to run")
-    understood = mission.status[-1]  # "bathtub" as the memory node resolved it
+    understood = mission.status[-1]  # the goal as the memory node resolved it, whole
     assert understood.terms[0] == "bathtub" and "tub" in understood.terms
     assert understood.goal_known and "lexicon" in understood.term_sources
+    assert list(understood.modifiers) == ["white"]
     from std_srvs.srv import Trigger
 
     assert mission.call(mission.cancel, Trigger.Request()).success

@@ -26,7 +26,9 @@ string outcome
 string message
 # What the goal was understood as, once the memory node resolved it: the resolved goal first,
 # then its synonyms; the layers that supplied them (e.g. "lexicon", "parsed", "wordnet");
+# the modifiers kept as preferences ("green", "kitchen": candidates holding them go first);
 # goal_known is false when no layer knew the goal (searched for as typed, open vocabulary).
 string[] terms
 string[] term_sources
+string[] modifiers
 bool goal_known

@@ -125,10 +125,10 @@ class BenchSystem(InProcessSystem):
         elif vocabulary is not None:
             self.labeller = AutoLabeller(vocab, config.system.labeller, seed)
         if not config.bench.use_synonyms:
-            self.synonyms = GoalOnlySynonyms()
+            self.use_synonyms(GoalOnlySynonyms())
         elif lexicon is not None or wordnet:
-            self.synonyms = SynonymProvider(LexiconLayer(lexicon) if lexicon else None,
-                                            [worker_wordnet()] if wordnet else [])
+            self.use_synonyms(SynonymProvider(LexiconLayer(lexicon) if lexicon else None,
+                                              [worker_wordnet()] if wordnet else []))
             self.memory.concepts = LabelConcepts(self.synonyms.lexicon)
         self.min_visible_pixels = config.system.labeller.min_pixels
         self.timing: dict[str, float] = dict.fromkeys(TIMED_MODULES, 0.0)

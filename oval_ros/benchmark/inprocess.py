@@ -22,6 +22,7 @@ from oval_ros.goals.synonyms import SynonymProvider
 from oval_ros.mapping.frontiers import FrontierConfig
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.scoring import CooccurrenceTable
+from oval_ros.memory.query import query_terms
 from oval_ros.memory.store import MemoryConfig, MemoryStore
 from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent, episode_seed
 from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
@@ -97,10 +98,15 @@ class InProcessSystem:
         self.memory = MemoryStore(cfg.memory)
         self.view = InProcessWorldView(self.omap, self.memory, cfg.frontiers)
         self.lifelong = LifelongState(cfg.lifelong, [self.omap.clear, self.memory.clear_scene])
-        self.synonyms = SynonymProvider()
+        self.use_synonyms(SynonymProvider())
         self.table = CooccurrenceTable.load()
         self.endpoint = endpoint
         self.episodes = 0
+
+    def use_synonyms(self, provider: SynonymProvider) -> None:
+        """Resolve goals with ``provider`` (and the embedding over its lexicon's groups)."""
+        self.synonyms = provider
+        self.resolver = GoalResolver(provider, shared_matcher(tuple(provider.lexicon.groups)))
 
     def close(self) -> None:
         """Release the simulator and the memory."""
@@ -140,11 +146,14 @@ class InProcessSystem:
                           seed=episode_seed(self.seed, self.episodes), table=self.table,
                           endpoint=self.endpoint)
         self.episodes += 1
-        resolved = GoalResolver(self.synonyms, shared_matcher(
-            tuple(self.synonyms.lexicon.groups))).resolve(typed or goal)
-        if not resolved.goal:
-            raise ValueError(f"goal {goal!r}: {resolved.describe()}")
-        run = AgentRun(agent, resolved.goal, resolved.synonyms, resolved.modifiers)
+        # The memory node's query makes the same search (GoalResolver.search, then the
+        # store's term normalisation), so both harnesses search for the same terms.
+        search = self.resolver.search(typed or goal, (), self.memory.labels())
+        terms = query_terms(search.terms[0], search.terms[1:], self.memory.preprocessor)[0] \
+            if search.terms else ()
+        if not terms:
+            raise ValueError(f"goal {goal!r}: {search.describe()}")
+        run = AgentRun(agent, terms[0], terms[1:], search.modifiers)
         trajectory = [(start[0], start[1])]
         actions: list[Action] = []
         action = run.start(self._sense(collided=False))

@@ -23,7 +23,7 @@ at all (an unknown goal is still searched for as typed, open vocabulary, and fla
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from oval_ros.goals.embedding import ConceptMatch, ConceptMatcher, EmbeddingUnavailableError
@@ -71,6 +71,35 @@ class ResolvedGoal:
                 + (f" (modifiers {', '.join(self.modifiers)})" if self.modifiers else "")
                 + f", {len(self.synonyms)} synonyms from {', '.join(layers)}")
         return text if self.known else text + "; unknown to every layer: searched as typed"
+
+
+@dataclass(frozen=True)
+class GoalSearch:
+    """A goal as it is searched for: its one resolution and what the request and the
+    memory added to it. ``terms``: the resolved goal first, then its synonyms, the
+    request's synonyms and the memory labels the embedding found similar (raw: the memory
+    normalises them); ``sources``: the layers that supplied them and why a layer did not
+    answer. The memory node's query and the in-process harness both make it with
+    :meth:`GoalResolver.search`; the navigation node gets it back whole in the query's
+    answer (terms, modifiers, known)."""
+
+    resolved: ResolvedGoal
+    terms: tuple[str, ...]
+    sources: tuple[str, ...]
+
+    @property
+    def modifiers(self) -> tuple[str, ...]:
+        """The resolution's modifiers (after spelling correction): preferences."""
+        return self.resolved.modifiers
+
+    @property
+    def known(self) -> bool:
+        """Whether some layer knew the goal (an unknown one is searched for as typed)."""
+        return self.resolved.known
+
+    def describe(self) -> str:
+        """The resolution's one line (:meth:`ResolvedGoal.describe`)."""
+        return self.resolved.describe()
 
 
 class GoalResolver:
@@ -141,6 +170,22 @@ class GoalResolver:
         synonyms = tuple(t for t in ordered if t != goal)
         known = bool(group) or bool(expansion.layers)
         return ResolvedGoal(parsed, goal, synonyms, sources, known, skipped, via, corrected)
+
+    def search(self, text: str, requested: Sequence[str] = (),
+               labels: Sequence[str] = ()) -> GoalSearch:
+        """``text`` resolved once, with the ``requested`` synonyms and those of the memory's
+        ``labels`` the embedding finds similar (:meth:`similar_labels`) as further terms."""
+        resolved = self.resolve(text)
+        if not resolved.goal:
+            return GoalSearch(resolved, (), ())
+        similar = self.similar_labels(resolved, list(labels))
+        sources = [*dict.fromkeys(resolved.sources.values()),
+                   *(f"{layer} skipped: {why}" for layer, why in resolved.skipped.items())]
+        if requested:
+            sources.append("request")
+        if similar:
+            sources.append(f"embedding: {len(similar)} similar memory labels")
+        return GoalSearch(resolved, (*resolved.terms, *requested, *similar), tuple(sources))
 
     def _embedding_match(self, phrase: str, skipped: dict[str, str]) -> ConceptMatch | None:
         assert self.concepts is not None

@@ -9,8 +9,8 @@ The paper asks an LLM (GPT-4o-mini) once per episode. Here the layers are, in or
 3. :class:`ChatEndpointLayer`, optional: an OpenAI-compatible chat endpoint.
 
 Every layer that answers adds its terms (normalised like labels, de-duplicated, goal
-excluded); one that is disabled, unavailable or failing is skipped with its reason, so
-the lower layers' answer stands. :class:`SynonymResult` says which layers answered.
+excluded); one that is disabled, unavailable, failing or has no synonyms for the goal is
+skipped with its reason, so the lower layers' answer stands. :class:`SynonymResult` says which layers answered.
 
 WordNet set-up (what a machine must do once, see :func:`prepare_wordnet_data`):
 ``apt-get install -y wordnet-base wordnet-sense-index`` (nltk needs ``index.sense``),
@@ -309,9 +309,13 @@ class SynonymProvider:
                 skipped[layer.name] = "lexicon answered"
                 continue
             try:
-                take(layer.synonyms(norm), layer.name)
+                terms = layer.synonyms(norm)
             except LayerUnavailableError as exc:
                 skipped[layer.name] = str(exc)
                 continue
+            if not terms:  # an empty answer knows nothing of the goal
+                skipped[layer.name] = "no synonyms for the goal"
+                continue
+            take(terms, layer.name)
             answered.append(layer.name)
         return SynonymResult(norm, tuple(found), tuple(answered), skipped, sources)

@@ -362,13 +362,16 @@ class GoalOutcome(Enum):
 
 @dataclass(frozen=True)
 class QueryAnswer:
-    """The memory's answer to the goal query: its terms (resolved goal first) and the layer
-    that gave each; ``message`` says when no layer knew the goal."""
+    """The memory's answer to the goal query: the goal's one resolution as searched for
+    (its terms, resolved goal first; the layers that supplied them; its modifiers, kept as
+    preferences; whether any layer knew the goal), which the run and the status use whole."""
 
     success: bool
     message: str
     terms: tuple[str, ...] = ()
     term_sources: tuple[str, ...] = ()
+    modifiers: tuple[str, ...] = ()
+    known: bool = False
 
 
 @dataclass(frozen=True)
@@ -417,13 +420,9 @@ class _Phase(Enum):
     DONE = auto()
 
 
-# The memory's query says this when no synonym layer knew the goal.
-UNKNOWN_GOAL = "unknown to every layer"
-
-
 class GoalRunner:
-    """One goal from acceptance to its end; ``make_run(resolved, synonyms)`` builds the
-    agent's episode once the memory has resolved the goal."""
+    """One goal from acceptance to its end; ``make_run(answer)`` builds the agent's episode
+    from the memory's resolution of the goal (:class:`QueryAnswer`)."""
 
     def __init__(
         self,
@@ -431,7 +430,7 @@ class GoalRunner:
         text: str,
         synonyms: Sequence[str],
         frames: FrameSync,
-        make_run: Callable[[str, Sequence[str]], AgentRun],
+        make_run: Callable[[QueryAnswer], AgentRun],
         config: RunnerConfig,
         reporter: Reporter,
         now: float,
@@ -450,6 +449,7 @@ class GoalRunner:
         self.path_length = 0.0
         self.terms: list[str] = []
         self.term_sources: list[str] = []
+        self.modifiers: list[str] = []
         self.known = False
         self.outcome: GoalOutcome | None = None
         self.message = ""
@@ -579,13 +579,13 @@ class GoalRunner:
             return self._finish(GoalOutcome.ERROR, "memory answered no terms for the goal")
         self._reporter.info(f"goal {self.goal_id}: {answer.message}")
         self.terms, self.term_sources = list(answer.terms), list(answer.term_sources)
-        self.known = UNKNOWN_GOAL not in answer.message
+        self.modifiers, self.known = list(answer.modifiers), answer.known
         if not self.known:
             self._reporter.warn(f"goal {self.goal_id} {self.text!r} is unknown to every "
                                 "synonym layer: searching for it as typed")
-        synonyms = list(answer.terms[1:])
-        self.run = self._make_run(answer.terms[0], synonyms)
-        self._reporter.info(f"goal {self.goal_id}: {self.text!r}, synonyms {synonyms}")
+        self.run = self._make_run(answer)
+        self._reporter.info(f"goal {self.goal_id}: {self.text!r}, synonyms "
+                            f"{list(answer.terms[1:])}, modifiers {self.modifiers}")
         first = self.frames.first_frame()
         if first is None:  # no frame at all: a STOP (a no-op) makes the camera send one
             return self._send(Action.STOP, now, counted=False)

@@ -394,34 +394,29 @@ class MemoryNode(Node):
                                 f"{MAX_REQUEST_SYNONYMS} synonyms")
             self.drops.drop("bad_query", response.message)
             return response
-        resolved = self.resolver.resolve(request.goal)
-        if not resolved.goal:
+        search = self.resolver.search(request.goal, list(request.synonyms),
+                                      self.store.labels())
+        if not search.terms:
             response.success = False
-            response.message = f"refused: {resolved.describe()}"
+            response.message = f"refused: {search.describe()}"
             return response
-        synonyms = [*resolved.synonyms, *request.synonyms]
-        similar = self.resolver.similar_labels(resolved, self.store.labels())
-        synonyms += similar
         position = (
             (request.position.x, request.position.y, request.position.z)
             if request.use_position else None
         )
-        result = self.store.query(resolved.goal, synonyms, position, resolved.modifiers)
+        result = self.store.query(search.terms[0], search.terms[1:], position,
+                                  search.modifiers)
         if not result.terms:
             response.success = False
             response.message = f"refused: {result.rejected or 'empty goal'}"
             return response
         response.success = True
         response.terms = list(result.terms)
-        layers = list(dict.fromkeys(resolved.sources.values()))
-        response.synonym_sources = [*layers, *(
-            f"{layer} skipped: {why}" for layer, why in resolved.skipped.items())]
-        if request.synonyms:
-            response.synonym_sources.append("request")
-        if similar:
-            response.synonym_sources.append(f"embedding: {len(similar)} similar memory labels")
+        response.modifiers = list(search.modifiers)
+        response.known = search.known
+        response.synonym_sources = list(search.sources)
         response.entries = [entry_to_msg(e, self._bins) for e in result.entries]
-        response.message = (f"{resolved.describe()}; {len(result.entries)} entries for "
+        response.message = (f"{search.describe()}; {len(result.entries)} entries for "
                             f"{len(result.terms)} terms")
         return response
 

@@ -466,7 +466,7 @@ class NavigationNode(Node):
                 stripped = text.strip()
                 runner = GoalRunner(
                     uuid.uuid4().hex[:12], stripped, list(synonyms), self.frames,
-                    partial(self._new_run, stripped), self._runner_config, self._reporter,
+                    self._new_run, self._runner_config, self._reporter,
                     time.monotonic(), self._action_service)
                 self._goal = _Goal(runner)
                 self.lifelong.begin_goal(group or (self.lifelong.group or ""))
@@ -474,13 +474,13 @@ class NavigationNode(Node):
         self.get_logger().warn(reason)
         return reason
 
-    def _new_run(self, text: str, resolved: str, synonyms: Sequence[str]) -> AgentRun:
-        """The agent's episode for a resolved goal (the k-th goal: episode_seed(seed, k))."""
+    def _new_run(self, answer: QueryAnswer) -> AgentRun:
+        """The agent's episode for the memory's resolution of the goal (the k-th goal:
+        episode_seed(seed, k))."""
         agent = OvalAgent(self._agent_config, self.view, self.lifelong,
                           seed=episode_seed(self._seed, self._goals_started), table=self.table)
         self._goals_started += 1
-        modifiers = parse_goal(text, self._lexicon.knows).modifiers
-        return AgentRun(agent, resolved, list(synonyms), modifiers)
+        return AgentRun(agent, answer.terms[0], answer.terms[1:], answer.modifiers)
 
     def _on_request(
         self, request: RequestGoal.Request, response: RequestGoal.Response
@@ -587,7 +587,8 @@ class NavigationNode(Node):
             answer = QueryAnswer(False, "memory/query failed without an answer")
         else:
             answer = QueryAnswer(bool(result.success), str(result.message),
-                                 tuple(result.terms), tuple(result.synonym_sources))
+                                 tuple(result.terms), tuple(result.synonym_sources),
+                                 tuple(result.modifiers), bool(result.known))
         with self._lock:
             runner.on_query_answer(answer)
             self._advance()
@@ -625,7 +626,7 @@ class NavigationNode(Node):
             path_length=status.path_length, candidates_tried=status.candidates_tried,
             frontiers_tried=status.frontiers_tried, memory_used=status.memory_used,
             message=command.message, terms=status.terms, term_sources=status.term_sources,
-            goal_known=status.goal_known))
+            modifiers=status.modifiers, goal_known=status.goal_known))
         self.get_logger().info(f"goal {runner.goal_id} ({runner.text!r}) done: {outcome}; "
                                f"{runner.steps} steps, {runner.path_length:.2f} m")
 
@@ -641,7 +642,7 @@ class NavigationNode(Node):
             msg.goal_id, msg.goal, msg.steps = runner.goal_id, runner.text, runner.steps
             msg.path_length = float(runner.path_length)
             msg.terms, msg.term_sources = runner.terms, runner.term_sources
-            msg.goal_known = runner.known
+            msg.modifiers, msg.goal_known = runner.modifiers, runner.known
             run, agent = runner.run, runner.agent
             if run is not None and run.outcome is not None:
                 msg.candidates_tried = run.outcome.candidates_tried
@@ -657,7 +658,8 @@ class NavigationNode(Node):
                 state=msg.state, state_name=msg.state_name, steps=msg.steps,
                 path_length=msg.path_length, candidates_tried=msg.candidates_tried,
                 frontiers_tried=msg.frontiers_tried, terms=msg.terms,
-                term_sources=msg.term_sources, goal_known=msg.goal_known))
+                term_sources=msg.term_sources, modifiers=msg.modifiers,
+                goal_known=msg.goal_known))
         return msg
 
     def _publish_markers(self, header: Header, target: Any,
