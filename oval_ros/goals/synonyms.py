@@ -10,7 +10,8 @@ The paper asks an LLM (GPT-4o-mini) once per episode. Here the layers are, in or
 
 Every layer that answers adds its terms (normalised like labels, de-duplicated, goal
 excluded); one that is disabled, unavailable, failing or has no synonyms for the goal is
-skipped with its reason, so the lower layers' answer stands. :class:`SynonymResult` says which layers answered.
+skipped with its reason, so the lower layers' answer stands. :class:`SynonymResult` says
+which layers answered.
 
 WordNet set-up (what a machine must do once, see :func:`prepare_wordnet_data`):
 ``apt-get install -y wordnet-base wordnet-sense-index`` (nltk needs ``index.sense``),
