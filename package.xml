@@ -8,6 +8,9 @@
     pybullet simulator bridge and a lifelong ObjectNav benchmark.</description>
   <maintainer email="oval@example.com">OVAL developers</maintainer>
   <license>Apache-2.0</license>
+  <!-- oval_ros/data/wordnet_nouns.json.gz is derived from WordNet 3.0 (Princeton), whose
+    licence permits redistribution with its notice on every copy: -->
+  <license file="oval_ros/data/WORDNET_LICENSE">WordNet-3.0</license>
 
   <depend>rclpy</depend>
   <depend>builtin_interfaces</depend>
