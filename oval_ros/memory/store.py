@@ -21,13 +21,21 @@ Inside one frame a detection is not matched with an entry that another detection
 same frame created or updated (``exclude_same_frame``): two boxes in one image are two
 objects. Entry ids come from a counter persisted with the database, so the same inputs
 give the same ids in every run.
+
+Commit, then publish: what the store shows (:meth:`MemoryStore.entries`,
+:meth:`MemoryStore.take_changes`, queries) is what its database holds once a call returns.
+Each insert, merge and removal is committed before the call returns (and before a node
+publishes it); a commit that fails leaves the scene read back from the database (the
+journal then says ``reset``) and the error raised, so a change that was never committed is
+never shown.
 """
 
 from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
@@ -212,6 +220,19 @@ class MemoryStore:
         if self.db:
             self.db.close()
 
+    @contextmanager
+    def _committed(self) -> Iterator[None]:
+        """Changes made inside either are all committed or, when a commit fails (disk
+        full, a PNG that does not encode), replaced by what the database holds: entries
+        merged or discounted in memory before their failed commit must not be shown."""
+        try:
+            yield
+        except Exception:
+            if self.db is not None:
+                self._next_id = self.db.next_id()
+                self.load_scene(self.scene_key)
+            raise
+
     # --- entries ------------------------------------------------------------------------
     def take_changes(self) -> MemoryChanges:
         """The changes since the last call (the first call: a reset), journal emptied."""
@@ -247,14 +268,15 @@ class MemoryStore:
 
     def remove(self, entry_id: int) -> bool:
         """Remove an entry (a user asked: the object is gone); False if unknown."""
-        entry = self._entries.pop(entry_id, None)
+        entry = self._entries.get(entry_id)
         if entry is None:
             return False
+        if self.db:  # committed first: a failed delete leaves the entry shown and stored
+            self.db.delete(entry_id)
+        del self._entries[entry_id]
         self._index.remove_entry(entry)
         self._grid.remove(entry_id)
         self._gone(entry_id)
-        if self.db:
-            self.db.delete(entry_id)
         return True
 
     def reject(self, entry_id: int, goal: str, synonyms: Iterable[str] = ()
@@ -267,12 +289,13 @@ class MemoryStore:
             return None
         names = labels_naming(goal, synonyms, self._index, self.preprocessor)
         discounted = sorted(names & set(entry.labels))
-        for label in reject_terms(entry, discounted, self.config.evidence,
-                                  self.concepts):
-            self._index.remove(entry_id, label)
-        self._touch(entry_id)
-        if self.db:
-            self.db.update(entry, 0)
+        with self._committed():
+            for label in reject_terms(entry, discounted, self.config.evidence,
+                                      self.concepts):
+                self._index.remove(entry_id, label)
+            self._touch(entry_id)
+            if self.db:
+                self.db.update(entry, 0)
         return discounted
 
     def labels(self) -> list[str]:
@@ -326,20 +349,21 @@ class MemoryStore:
         touched: set[int] = set()
         frame = Frame(depth, intrinsics, t_map_optical)
         outcomes = []
-        for det in detections:
-            new = self._observation(rgb, depth, intrinsics, t_map_optical, det, stamp)
-            if isinstance(new, str):
-                self.dropped[new] += 1
-                outcomes.append(DetectionFate(Fate.DROPPED, None, new))
-                continue
-            if scene_hist is None:
-                scene_hist = hsv_histogram(rgb, self.config.descriptors.hist_bins)
-            new.histogram = scene_hist
-            new.views = [scene_hist]
-            outcome = self._insert_or_merge(new, touched, frame)
-            if outcome.entry_id is not None:
-                touched.add(outcome.entry_id)
-            outcomes.append(outcome)
+        with self._committed():
+            for det in detections:
+                new = self._observation(rgb, depth, intrinsics, t_map_optical, det, stamp)
+                if isinstance(new, str):
+                    self.dropped[new] += 1
+                    outcomes.append(DetectionFate(Fate.DROPPED, None, new))
+                    continue
+                if scene_hist is None:
+                    scene_hist = hsv_histogram(rgb, self.config.descriptors.hist_bins)
+                new.histogram = scene_hist
+                new.views = [scene_hist]
+                outcome = self._insert_or_merge(new, touched, frame)
+                if outcome.entry_id is not None:
+                    touched.add(outcome.entry_id)
+                outcomes.append(outcome)
         return outcomes
 
     def _observation(

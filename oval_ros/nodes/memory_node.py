@@ -332,8 +332,11 @@ class MemoryNode(Node):
         try:
             self.store.insert_detections(rgb, depth, intrinsics, t_map_optical, detections,
                                          stamp_to_ns(stamp) * 1e-9)
-        except ValueError as err:
-            self.drops.drop("rejected_frame", str(err))
+        except (ValueError, sqlite3.Error) as err:
+            # A failed commit left the store as the database holds it (a reset in its
+            # journal): the next publication says so; nothing uncommitted is published.
+            self.drops.drop("rejected_frame" if isinstance(err, ValueError)
+                            else "database_error", str(err))
             return
         if sum(self.store.dropped.values()) > before:
             self.drops.drop("detections", f"by reason so far: {dict(self.store.dropped)}")
@@ -343,7 +346,8 @@ class MemoryNode(Node):
     # -- output -----------------------------------------------------------------------
     def _publish(self, snapshot: bool = True) -> None:
         """Publish what changed since the last call on memory/changes, and the whole memory
-        on memory/entries now (``snapshot``) or at the next snapshot tick."""
+        on memory/entries now (``snapshot``) or at the next snapshot tick. Called after the
+        store's call returned: what it publishes is committed (commit, then publish)."""
         changes = self.store.take_changes()
         self._revision += 1
         self._pub_changes.publish(update_to_msg(MemoryUpdate(
