@@ -15,6 +15,7 @@ the step budget is spent.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,12 @@ from oval_ros.navigation.percept import (
     Percept,
     Target,
     TargetKind,
+)
+from oval_ros.navigation.searched import (
+    ObjectSizes,
+    ViewpointConfig,
+    choose_viewpoint,
+    recognition_range,
 )
 from oval_ros.navigation.verification import (
     VerificationConfig,
@@ -84,6 +91,9 @@ class AgentConfig:
     candidate (Algorithm 1 queries memory again at once instead of after the trip).
     ``failed_spot_radius``: candidates this close to a spot that failed verification in
     this episode are skipped (a repeated wrong label there would loop forever).
+    ``search_unsearched``: with no frontier and no candidate left, look around from
+    viewpoints over the explored space the camera has not seen closely enough to recognise
+    the goal in (:mod:`oval_ros.navigation.searched`) before walking at random.
     """
 
     max_steps: int = 500
@@ -99,6 +109,8 @@ class AgentConfig:
     interrupt_on_new_candidate: bool = True
     failed_spot_radius: float = 0.5
     random_walk_forward: int = 8
+    search_unsearched: bool = True
+    viewpoints: ViewpointConfig = field(default_factory=ViewpointConfig)
 
 
 # The tilted look at an entry the 12 views missed, after the view facing it: a view
@@ -130,6 +142,7 @@ class OvalAgent:
         self.lifelong = lifelong
         self.rng = np.random.default_rng(seed)
         self.table = table or CooccurrenceTable.load()
+        self.sizes = _object_sizes(self.lifelong.searched.config.default_size)
         self.endpoint = endpoint
         if config.verification.use_vision_endpoint and endpoint is None:
             self.endpoint = VisionEndpoint(config.verification.endpoint)
@@ -165,6 +178,10 @@ class OvalAgent:
                 frontier = self._choose_frontier()
                 if frontier is not None:
                     yield from self._explore(frontier)
+                    continue
+                spot = self._choose_viewpoint() if self.config.search_unsearched else None
+                if spot is not None:
+                    yield from self._search_from(spot)
                 else:
                     yield from self._random_walk()
         except _BudgetSpentError:
@@ -241,6 +258,17 @@ class OvalAgent:
         if result is GoResult.ARRIVED:
             yield from self._look_around()
 
+    def _search_from(self, spot: tuple[float, float]) -> Steps:
+        """Go to a viewpoint over unsearched space and look around there; a trip cut short
+        by a new goal candidate ends at once (the loop turns to the candidate)."""
+        self._target = Target(TargetKind.VIEWPOINT, spot)
+        self.phase = "searching"
+        self._viewpoints.append(spot)
+        watch = {c.id for c in self._untried_candidates()}
+        result = yield from self._go_to(spot, None, watch)
+        if result is GoResult.ARRIVED:
+            yield from self._look_around()
+
     def _random_walk(self) -> Steps:
         """No candidate, no frontier: turn a random number of times, then walk straight
         until blocked or ``random_walk_forward`` steps."""
@@ -309,6 +337,24 @@ class OvalAgent:
             frontiers, self._now.xy, np.array(self._trajectory), self.view.remembered_objects(),
             self._goal, self.table, self.config.scoring, self.rng,
         )
+
+    def _choose_viewpoint(self) -> tuple[float, float] | None:
+        """Where to look for the goal in explored space not yet searched for an object of
+        its size (None: nowhere left worth a trip)."""
+        omap = self._planning_map()
+        p = self._now
+        reach = recognition_range(self.sizes.of(self._goal), p.image_width, p.image_height,
+                                  self.lifelong.searched.config)
+        unsearched = self.lifelong.searched.unsearched(omap, reach)
+        if not unsearched.any():
+            return None
+        f = distance_field(omap, p.xy, self.config.follower.planner)
+        if f is None:
+            return None
+        spot = choose_viewpoint(omap, unsearched, reach, f.dist,
+                                self.view.remembered_objects(), self._goal, self.table,
+                                self.config.scoring, self._viewpoints, self.config.viewpoints)
+        return None if spot is None else spot.xy
 
     # --- motion ---------------------------------------------------------------------------
     def _go_to(self, goal_xy: tuple[float, float], radius: float | None,
@@ -426,6 +472,7 @@ class OvalAgent:
         self._target = None
         self._reason = EndReason.STEP_BUDGET
         self._failed_spots: list[tuple[float, float]] = []
+        self._viewpoints: list[tuple[float, float]] = []
         self._bumps: list[tuple[float, float]] = []
         self._plan_cache = None
         self._trajectory: list[tuple[float, float]] = []
@@ -449,6 +496,8 @@ class OvalAgent:
         """Keep the percept; the footprint P_τ gains the position when it changed (a turn in
         place adds nothing, so o_f counts places, not time spent there)."""
         self._percept = percept
+        self.lifelong.searched.observe(percept.x, percept.y, percept.yaw,
+                                       self.view.obstacle_map())
         if not self._trajectory or self._trajectory[-1] != percept.xy:
             self._trajectory.append(percept.xy)
 
@@ -468,6 +517,12 @@ class OvalAgent:
             memory_used=used,
             final_target=target,
         )
+
+
+@functools.cache
+def _object_sizes(default: float) -> ObjectSizes:
+    """The shipped size table (read once per process: an agent is made per goal)."""
+    return ObjectSizes.load(default)
 
 
 def episode_seed(seed: int, goal_index: int) -> int:

@@ -60,6 +60,7 @@ class TargetKind(Enum):
 
     CANDIDATE = "candidate"
     FRONTIER = "frontier"
+    VIEWPOINT = "viewpoint"  # a place to look around from over unsearched space
 
 
 @dataclass(frozen=True)
