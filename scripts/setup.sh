@@ -65,15 +65,4 @@ print(' '.join(e.name for e in d('oval_ros').entry_points if e.group == 'console
   done
   mark_done package "$pkg_hash"
 fi
-# 4. Optional WordNet synonym layer: Debian's wordnet-base + wordnet-sense-index, copied
-#    where nltk reads it ($NLTK_DATA, set by scripts/env.sh). Skipped when not installed.
-if [ -f /usr/share/wordnet/data.noun ] && [ -f /usr/share/wordnet/index.sense ]; then
-  if ! stage_done wordnet "$pkg_hash"; then
-    "$venv/bin/python" -c "from pathlib import Path; from oval_ros.goals.synonyms import \
-prepare_wordnet_data as p; p(Path('$venv/share/nltk_data'))"
-    mark_done wordnet "$pkg_hash"
-  fi
-else
-  echo "setup: WordNet layer unavailable (apt-get install wordnet-base wordnet-sense-index)"
-fi
 echo "setup: ready ($venv). Use: source scripts/env.sh"

@@ -21,7 +21,7 @@ from oval_ros.benchmark.episode import (
 from oval_ros.benchmark.pictures import PictureRequest, picture_name
 from oval_ros.benchmark.records import EpisodeRecord
 from oval_ros.benchmark.runner import execute, make_tasks, run_benchmark
-from oval_ros.goals.synonyms import WordNetLayer
+from oval_ros.goals import synonyms
 from sim_bridge.episodes import (
     Dataset,
     Episode,
@@ -168,13 +168,12 @@ def test_typed_wordings_are_told_to_the_robot_and_judged_by_category(
 
 def test_a_run_with_wordnet_refuses_a_worker_without_its_data(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("NLTK_DATA", str(tmp_path))  # a worker machine without the data
-    with pytest.raises(RuntimeError, match="no prepared WordNet data"):
+    # A worker whose install lost the packaged data file.
+    monkeypatch.setattr(synonyms, "DEFAULT_WORDNET", tmp_path / "absent.json.gz")
+    with pytest.raises(RuntimeError, match="cannot read its data"):
         worker_wordnet()
 
 
-@pytest.mark.skipif(not WordNetLayer().available(), reason="WordNet data not installed "
-                    "(apt-get install wordnet-base wordnet-sense-index; ./scripts/setup.sh)")
 def test_wordnet_answers_only_goals_the_lexicon_lacks_in_the_harness() -> None:
     from oval_ros.benchmark.episode import BenchSystem
     from oval_ros.benchmark.methods import method_config
@@ -186,7 +185,7 @@ def test_wordnet_answers_only_goals_the_lexicon_lacks_in_the_harness() -> None:
         resolver = GoalResolver(system.synonyms)
         assert (resolver.resolve("telly").goal, resolver.resolve("telly").via) == ("tv",
                                                                                   "wordnet")
-        # WordNet identifies the concept; the search is the concept's (no "stool", "pot").
+        # WordNet identifies the concept; the search is the concept's (no "pot").
         assert resolver.resolve("john").terms == resolver.resolve("toilet").terms
         tv = system.synonyms.expand("tv")
         assert tv.layers == ("lexicon",) and tv.skipped["wordnet"] == "lexicon answered"

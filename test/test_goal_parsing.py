@@ -6,7 +6,7 @@ import pytest
 
 from oval_ros.goals.parsing import parse_goal
 from oval_ros.goals.resolution import PARSED, GoalResolver
-from oval_ros.goals.synonyms import LexiconLayer, SynonymProvider
+from oval_ros.goals.synonyms import LexiconLayer, SynonymProvider, WordNetLayer
 from sim_bridge.labeller import load_vocabulary
 
 LEXICON = LexiconLayer()
@@ -116,30 +116,14 @@ def test_typing_mistakes_resolve_through_the_spelling_layer() -> None:
     assert room.terms[0] == "toilet" and room.modifiers == ("bathroom",), room.describe()
 
 
-class ListedLayer:
-    """A WordNet stand-in that answers one fixed synset's lemmas."""
-
-    name = "wordnet"
-
-    def __init__(self, lemmas: list[str]) -> None:
-        self.lemmas = lemmas
-
-    def synonyms(self, goal: str) -> list[str]:
-        return list(self.lemmas)
-
-
-def test_wordnet_compound_outweighs_its_bare_head() -> None:
-    # WordNet's "loo": water closet, closet, W.C.; "closet" alone is a wardrobe word.
-    loo = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
-        ["water closet", "closet", "W.C.", "loo"])]), spelling=False).resolve("the loo")
+def test_wordnet_identifies_the_concept_and_the_search_is_the_concepts() -> None:
+    resolver = GoalResolver(SynonymProvider(extra_layers=[WordNetLayer()]), spelling=False)
+    # WordNet's "loo": water closet, closet, W.C., loo; "closet" is also a wardrobe word,
+    # but only "water closet" is a sense of the toilet concept.
+    loo = resolver.resolve("the loo")
     assert (loo.goal, loo.via) == ("toilet", "wordnet")
     # The lemmas identify the concept; the search is the concept's, as for "toilet" itself
-    # ("john"'s "stool" and "pot" would send the robot to chairs and plants).
-    john = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
-        ["toilet", "can", "commode", "pot", "stool"])]), spelling=False).resolve("john")
+    # ("john"'s "pot" would send the robot to plants).
+    john = resolver.resolve("john")
     assert john.via == "wordnet" and john.terms == loo.terms
     assert john.terms == GoalResolver(spelling=False).resolve("toilet").terms
-    # Two concepts named by whole lemmas stay ambiguous: searched as typed.
-    both = GoalResolver(SynonymProvider(extra_layers=[ListedLayer(
-        ["toilet", "wardrobe"])]), spelling=False).resolve("loo")
-    assert (both.goal, both.via) == ("loo", "")

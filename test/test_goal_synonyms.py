@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
+import gzip
 import json
 import threading
 import time
@@ -14,13 +14,12 @@ from typing import Any
 import pytest
 
 from oval_ros.goals.synonyms import (
-    DEBIAN_WORDNET,
+    DEFAULT_WORDNET,
     ChatEndpointLayer,
     LexiconLayer,
     SynonymProvider,
     WordNetLayer,
     parse_synonym_reply,
-    prepare_wordnet_data,
 )
 
 CATEGORIES = [
@@ -67,23 +66,20 @@ def test_provider_lexicon_only() -> None:
 
 
 def test_wordnet_unavailable_is_skipped_with_reason(tmp_path: Path) -> None:
-    provider = SynonymProvider(extra_layers=[WordNetLayer(tmp_path / "absent")])
+    provider = SynonymProvider(extra_layers=[WordNetLayer(tmp_path / "absent.json.gz")])
     result = provider.expand("dishwasher")
     assert result.layers == ()
-    assert result.skipped["wordnet"].startswith("no prepared WordNet directory")
+    assert result.skipped["wordnet"].startswith("WordNet data")
+    assert "FileNotFoundError" in result.skipped["wordnet"]
+    corrupt = tmp_path / "corrupt.json.gz"
+    corrupt.write_bytes(gzip.compress(b'{"senses": {}}'))
+    assert not WordNetLayer(corrupt).available()
 
 
-WORDNET_READY = (DEBIAN_WORDNET / "index.sense").is_file() and bool(
-    importlib.util.find_spec("nltk")
-)
-
-
-@pytest.mark.skipif(not WORDNET_READY, reason="wordnet-base, wordnet-sense-index or nltk absent")
-def test_wordnet_layer_on_debian_data(tmp_path: Path) -> None:
-    target = prepare_wordnet_data(tmp_path / "nltk_data")
-    assert (target / "lexnames").read_text().splitlines()[6] == "06\tnoun.artifact\t1"
-    assert not (target / "data.noun").is_symlink()
-    provider = SynonymProvider(extra_layers=[WordNetLayer(target)])
+def test_wordnet_layer_on_the_packaged_data() -> None:
+    layer = WordNetLayer()
+    assert layer.path == DEFAULT_WORDNET and layer.available()
+    provider = SynonymProvider(extra_layers=[layer])
     result = provider.expand("dishwasher")
     assert result.layers == ("wordnet",)
     assert "dishwashing machine" in result.synonyms
@@ -91,8 +87,24 @@ def test_wordnet_layer_on_debian_data(tmp_path: Path) -> None:
     known = provider.expand("monitor")
     assert known.layers == ("lexicon",) and "proctor" not in known.synonyms
     assert known.skipped["wordnet"] == "lexicon answered"
-    # Building a reader parses the whole database: one per directory and process.
-    assert WordNetLayer(target)._load() is WordNetLayer(target)._load()
+    # Senses in WordNet's order with their tag counts; a plural falls back to its base.
+    plant = layer.senses("plants")
+    assert plant == layer.senses("plant") and len(plant) == 4
+    assert "flora" in layer.lemmas(plant[1].synset) and plant[0].tag_count > 0
+    assert "works" in layer.synonyms("plant")  # first sense: a factory
+    # Hypernyms nearest first, within the depth limit.
+    assert layer.hypernyms("paperback", 1) == ["book", "volume"]
+    deeper = layer.hypernyms("paperback", 3)
+    assert deeper[:2] == ["book", "volume"] and "creation" in deeper
+    assert "artifact" not in deeper and "artifact" in layer.hypernyms("paperback", 4)
+    # A genus means its kinds: "ficus" reaches the plants through its members.
+    assert "plant" in layer.hypernyms("ficus", 4)
+    assert layer.hypernyms("spaceshipz", 4) == [] and layer.synonyms("spaceshipz") == []
+    # Any part of speech, inflected or not, is an English word.
+    assert all(layer.knows(w) for w in ("running", "quickly", "mice", "tallest", "went"))
+    assert not any(layer.knows(w) for w in ("toliet", "zyxw", "cabnet"))
+    # The file is parsed once per process.
+    assert WordNetLayer()._data() is layer._data()
 
 
 class ChatHandler(BaseHTTPRequestHandler):

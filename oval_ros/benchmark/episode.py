@@ -98,9 +98,8 @@ def worker_wordnet() -> WordNetLayer:
     rather than resolve goals differently from the others."""
     layer = WordNetLayer()
     if not layer.available():
-        raise RuntimeError(f"this run uses WordNet, but this worker has no prepared WordNet "
-                           f"data ({layer.wordnet_dir}); run ./scripts/setup.sh after "
-                           "apt-get install wordnet-base wordnet-sense-index")
+        raise RuntimeError(f"this run uses WordNet, but this worker cannot read its data "
+                           f"({layer.path}); reinstall oval_ros (./scripts/setup.sh)")
     return layer
 
 

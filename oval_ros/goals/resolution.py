@@ -6,10 +6,11 @@ lexicon concept by the first of these that answers (``via``):
 1. ``lexicon``: the head is a lexicon term;
 2. ``spelling``: after correcting typing mistakes against the lexicon's words
    (:mod:`oval_ros.goals.spelling`; words WordNet knows are never corrected);
-3. ``wordnet``: the head's WordNet lemmas hold terms of exactly one lexicon concept (a
-   lemma that is the bare head of another, "closet" beside "water closet", is that
-   compound's short form and does not count on its own); the lemmas only identify the
-   concept, the search is the concept's terms;
+3. ``wordnet``: the head's WordNet senses, or their hypernyms up to ``wordnet_depth``
+   links above, lead to exactly one lexicon concept ("paperback" -> book, "ficus" -> potted
+   plant; senses that disagree leave the head unidentified, the skipped reason naming the
+   competitors: :mod:`oval_ros.goals.hypernyms`); WordNet only identifies the concept, the
+   search is the concept's terms;
 4. ``embedding``: the head phrase's nearest concept by text embedding, when the calibrated
    rule accepts it (:mod:`oval_ros.goals.embedding`).
 
@@ -27,6 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from oval_ros.goals.embedding import ConceptMatch, ConceptMatcher, EmbeddingUnavailableError
+from oval_ros.goals.hypernyms import HypernymConcepts
 from oval_ros.goals.parsing import ParsedGoal, parse_goal
 from oval_ros.goals.spelling import SpellingCorrector
 from oval_ros.goals.synonyms import LayerUnavailableError, SynonymProvider, WordNetLayer
@@ -104,10 +106,15 @@ class GoalSearch:
 
 class GoalResolver:
     """Parses and resolves goals with one synonym provider, a spelling corrector over the
-    lexicon's words and an optional embedding matcher (module docstring)."""
+    lexicon's words, the provider's WordNet layer (if any) for hyponyms of the lexicon's
+    concepts (``wordnet_depth`` hypernym links, ``wordnet_senses`` and
+    ``wordnet_min_share``: :class:`HypernymConcepts`) and an optional embedding matcher
+    (module docstring)."""
 
     def __init__(self, provider: SynonymProvider | None = None,
-                 concepts: ConceptMatcher | None = None, spelling: bool = True) -> None:
+                 concepts: ConceptMatcher | None = None, spelling: bool = True,
+                 wordnet_depth: int = 4, wordnet_senses: int = 3,
+                 wordnet_min_share: float = 0.2) -> None:
         self.provider = provider or SynonymProvider()
         lexicon = self.provider.lexicon
         wordnet = next((la for la in self.provider.extra_layers
@@ -115,6 +122,8 @@ class GoalResolver:
         self.spelling = SpellingCorrector(
             {w for g in lexicon.groups for t in g for w in t.split()},
             is_word=self._wordnet_knows(wordnet)) if spelling else None
+        self.hypernyms = None if wordnet is None else HypernymConcepts(
+            lexicon, wordnet, wordnet_depth, wordnet_senses, wordnet_min_share)
         self.concepts = concepts
 
     @staticmethod
@@ -147,11 +156,12 @@ class GoalResolver:
         expansion = self.provider.expand(parsed.head)
         group = lexicon.group(parsed.head) if via else ()
         skipped = dict(expansion.skipped)
-        if not group:
-            concepts = {lexicon.group(t)[0] for t in _compounds_over_heads(expansion.synonyms)
-                        if lexicon.knows(t)}
-            if len(concepts) == 1 and "wordnet" in expansion.layers:
-                group, via = lexicon.group(concepts.pop()), "wordnet"
+        if not group and self.hypernyms is not None and "wordnet" in expansion.layers:
+            found = self.hypernyms.identify(parsed.head)
+            if found.concept:
+                group, via = lexicon.group(found.concept), "wordnet"
+            else:
+                skipped["wordnet"] = f"no concept identified: {found.reason}"
         if not group and self.concepts is not None:
             match = self._embedding_match(" ".join(parsed.words), skipped)
             if match is not None:
@@ -219,9 +229,3 @@ class GoalResolver:
             return []
         return sorted(found, key=lambda label: (-found[label], label))
 
-
-def _compounds_over_heads(terms: tuple[str, ...]) -> list[str]:
-    """``terms`` without those that are the last word of another term: a synset's "closet"
-    beside its "water closet" (the British "loo") is the compound's short form, so it
-    must not add the wardrobe concept to the toilet one."""
-    return [t for t in terms if not any(o.endswith(" " + t) for o in terms)]

@@ -3,57 +3,37 @@
 The paper asks an LLM (GPT-4o-mini) once per episode. Here the layers are, in order:
 
 1. :class:`LexiconLayer`, the curated household lexicon ``oval_ros/data/lexicon.yaml``;
-2. :class:`WordNetLayer`, optional: WordNet 3.0 read through ``nltk`` from Debian's
-   ``wordnet-base`` files, asked only when the lexicon does not know the goal (WordNet's
-   first sense of household words is often wrong: "monitor" is a person first);
+2. :class:`WordNetLayer`: WordNet 3.0's nouns, packaged with oval_ros (so on every
+   install), asked only when the lexicon does not know the goal (WordNet's first sense of
+   household words is often wrong: "monitor" is a person first);
 3. :class:`ChatEndpointLayer`, optional: an OpenAI-compatible chat endpoint.
 
 Every layer that answers adds its terms (normalised like labels, de-duplicated, goal
 excluded); one that is disabled, unavailable, failing or has no synonyms for the goal is
 skipped with its reason, so the lower layers' answer stands. :class:`SynonymResult` says
 which layers answered.
-
-WordNet set-up (what a machine must do once, see :func:`prepare_wordnet_data`):
-``apt-get install -y wordnet-base wordnet-sense-index`` (nltk needs ``index.sense``),
-``pip install nltk``, then copy (not symlink: nltk rejects symlinked data) the plain files
-of ``/usr/share/wordnet`` into
-``$NLTK_DATA/corpora/wordnet`` and write the ``lexnames`` file Debian lacks.
 """
 
 from __future__ import annotations
 
 import functools
+import gzip
 import json
 import os
 import re
-import shutil
 import urllib.error
 import urllib.request
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Protocol
 
 import yaml
 
 from oval_ros.goals.labels import DATA_DIR, normalise_label
 
 DEFAULT_LEXICON = DATA_DIR / "lexicon.yaml"
-DEBIAN_WORDNET = Path("/usr/share/wordnet")
-
-# WordNet 3.0's lexicographer files (lexnames(5WN)); Debian's wordnet-base omits the file.
-_LEXNAMES = (
-    "adj.all adj.pert adv.all noun.Tops noun.act noun.animal noun.artifact "
-    "noun.attribute noun.body noun.cognition noun.communication noun.event noun.feeling "
-    "noun.food noun.group noun.location noun.motive noun.object noun.person "
-    "noun.phenomenon noun.plant noun.possession noun.process noun.quantity noun.relation "
-    "noun.shape noun.state noun.substance noun.time verb.body verb.change verb.cognition "
-    "verb.communication verb.competition verb.consumption verb.contact verb.creation "
-    "verb.emotion verb.motion verb.perception verb.possession verb.social verb.stative "
-    "verb.weather adj.ppl"
-).split()
-_SYNTACTIC_CATEGORY = {"adj": 3, "adv": 4, "noun": 1, "verb": 2}
+DEFAULT_WORDNET = DATA_DIR / "wordnet_nouns.json.gz"
 
 
 class LayerUnavailableError(Exception):
@@ -120,83 +100,136 @@ class LexiconLayer:
         return [] if index is None else [t for t in self.groups[index] if t != goal]
 
 
-def prepare_wordnet_data(nltk_data: Path, source: Path = DEBIAN_WORDNET) -> Path:
-    """Copy Debian's WordNet files to ``nltk_data/corpora/wordnet`` and add ``lexnames``."""
-    if not (source / "data.noun").is_file():
-        raise FileNotFoundError(f"no WordNet in {source} (apt-get install wordnet-base)")
-    if not (source / "index.sense").is_file():
-        raise FileNotFoundError(f"no {source}/index.sense (apt-get install wordnet-sense-index)")
-    target = nltk_data / "corpora" / "wordnet"
-    target.mkdir(parents=True, exist_ok=True)
-    for f in source.iterdir():
-        if f.is_file():
-            shutil.copyfile(f, target / f.name)
-    lines = [f"{i:02d}\t{n}\t{_SYNTACTIC_CATEGORY[n.split('.')[0]]}"
-             for i, n in enumerate(_LEXNAMES)]
-    (target / "lexnames").write_text("\n".join(lines) + "\n")
-    return target
+@dataclass(frozen=True)
+class Sense:
+    """One noun sense of a word: its synset and how often the sense was tagged in
+    WordNet's semantic concordances (0 where never)."""
+
+    synset: int
+    tag_count: int
+
+
+@dataclass(frozen=True)
+class _WordNetData:
+    senses: dict[str, tuple[Sense, ...]]
+    synsets: list[tuple[str, ...]]
+    hypernyms: list[tuple[int, ...]]
+    members: dict[int, tuple[int, ...]]
+    other_words: dict[str, frozenset[str]]  # part of speech -> its lemmas
+    exceptions: frozenset[str]
+
+
+# WordNet's detachment rules (morphy(7WN)): inflected ending -> base ending, per part of speech.
+_DETACH: dict[str, tuple[tuple[str, str], ...]] = {
+    "noun": (("s", ""), ("ses", "s"), ("xes", "x"), ("zes", "z"), ("ches", "ch"),
+             ("shes", "sh"), ("men", "man"), ("ies", "y")),
+    "verbs": (("s", ""), ("ies", "y"), ("es", "e"), ("es", ""), ("ed", "e"), ("ed", ""),
+              ("ing", "e"), ("ing", "")),
+    "adjectives": (("er", ""), ("est", ""), ("er", "e"), ("est", "e")),
+    "adverbs": (),
+}
+
+
+@functools.cache
+def _load_wordnet(path: Path) -> _WordNetData:
+    """One parse per file and process: reading it takes half a second, and a benchmark
+    builds a layer for every episode."""
+    try:
+        raw = json.loads(gzip.decompress(path.read_bytes()))
+        return _WordNetData(
+            senses={w: tuple(Sense(s, c) for s, c in ss) for w, ss in raw["senses"].items()},
+            synsets=[tuple(lemmas) for lemmas in raw["synsets"]],
+            hypernyms=[tuple(h) for h in raw["hypernyms"]],
+            members={int(k): tuple(v) for k, v in raw["members"].items()},
+            other_words={pos: frozenset(raw[pos]) for pos in ("verbs", "adjectives",
+                                                             "adverbs")},
+            exceptions=frozenset(raw["exceptions"]),
+        )
+    except (OSError, EOFError, ValueError, KeyError, TypeError) as exc:
+        raise LayerUnavailableError(f"WordNet data {path} unreadable: "
+                                    f"{type(exc).__name__}: {exc}") from exc
 
 
 class WordNetLayer:
-    """Lemmas of the goal's first noun sense in WordNet (nltk over a prepared directory).
+    """WordNet 3.0 nouns from the packaged ``oval_ros/data/wordnet_nouns.json.gz`` (built
+    by ``scripts/build_wordnet_data.py``; licence in ``oval_ros/data/WORDNET_LICENSE``).
 
-    ``wordnet_dir`` (``<root>/corpora/wordnet``) defaults to ``$NLTK_DATA/corpora/wordnet``;
-    ``<root>`` is added to ``nltk.data.path``, outside which nltk refuses to read.
+    Answers a goal's synonyms (the lemmas of its first noun sense), its hypernyms, and
+    whether a word is English at all; the file is read on first use, once per process.
     """
 
     name = "wordnet"
 
-    def __init__(self, wordnet_dir: Path | None = None, max_terms: int = 8) -> None:
-        if wordnet_dir is None and os.environ.get("NLTK_DATA"):
-            wordnet_dir = Path(os.environ["NLTK_DATA"]) / "corpora" / "wordnet"
-        self.wordnet_dir = wordnet_dir
+    def __init__(self, path: Path | None = None, max_terms: int = 8) -> None:
+        self.path = path or DEFAULT_WORDNET
         self.max_terms = max_terms
-        self._reader: Any = None
 
-    def _load(self) -> Any:
-        if self._reader is None:
-            if self.wordnet_dir is None or not (self.wordnet_dir / "lexnames").is_file():
-                raise LayerUnavailableError(f"no prepared WordNet directory ({self.wordnet_dir})")
-            self._reader = _wordnet_reader(self.wordnet_dir.resolve())
-        return self._reader
+    def _data(self) -> _WordNetData:
+        return _load_wordnet(self.path.resolve())
 
     def available(self) -> bool:
-        """Whether the prepared data is there and readable (loads it)."""
+        """Whether the data file is there and readable (loads it)."""
         try:
-            self._load()
+            self._data()
         except LayerUnavailableError:
             return False
         return True
 
     def knows(self, word: str) -> bool:
-        """Whether WordNet has the word in any part of speech (a real English word)."""
-        return bool(self._load().synsets(word.replace(" ", "_")))
+        """Whether WordNet has the word in any part of speech, inflected or not."""
+        data = self._data()
+        if word in data.senses or word in data.exceptions:
+            return True
+        if any(word in words for words in data.other_words.values()):
+            return True
+        return any(word.endswith(end) and word[: len(word) - len(end)] + base in
+                   (data.senses if pos == "noun" else data.other_words[pos])
+                   for pos, rules in _DETACH.items() for end, base in rules)
+
+    def senses(self, word: str) -> tuple[Sense, ...]:
+        """The word's noun senses in WordNet's order (most frequent first); a plural
+        falls back to its base form by the detachment rules."""
+        data = self._data()
+        if word in data.senses:
+            return data.senses[word]
+        for end, base in _DETACH["noun"]:
+            if word.endswith(end) and word[: len(word) - len(end)] + base in data.senses:
+                return data.senses[word[: len(word) - len(end)] + base]
+        return ()
+
+    def lemmas(self, synset: int) -> tuple[str, ...]:
+        """A synset's lemma names (underscores as spaces, WordNet's case)."""
+        return self._data().synsets[synset]
+
+    def levels(self, synset: int, depth: int) -> list[tuple[int, ...]]:
+        """The synset and its hypernym closure by distance: level 0 is the synset (with a
+        plant or animal taxon's members: "a ficus" is one of its kinds), level k the
+        synsets k hypernym links above, each at its nearest level, up to ``depth``."""
+        data = self._data()
+        level = (synset, *data.members.get(synset, ()))
+        seen = set(level)
+        out = [level]
+        for _ in range(depth):
+            level = tuple(h for s in level for h in data.hypernyms[s] if h not in seen)
+            if not level:
+                break
+            seen.update(level)
+            out.append(tuple(dict.fromkeys(level)))
+        return out
 
     def synonyms(self, goal: str) -> list[str]:
-        """Lemma names of the first noun synset of the goal (underscores → spaces)."""
-        synsets = self._load().synsets(goal.replace(" ", "_"), pos="n")
-        if not synsets:
+        """Lemma names of the first noun synset of the goal."""
+        senses = self.senses(goal)
+        return list(self.lemmas(senses[0].synset)[: self.max_terms]) if senses else []
+
+    def hypernyms(self, goal: str, depth: int) -> list[str]:
+        """Lemma names of the first noun sense's hypernyms up to ``depth`` links above it,
+        nearest first, each once."""
+        senses = self.senses(goal)
+        if not senses:
             return []
-        names = [n.replace("_", " ") for n in synsets[0].lemma_names()]
-        return names[: self.max_terms]
-
-
-@functools.cache
-def _wordnet_reader(directory: Path) -> Any:
-    """One reader per prepared directory and process: building it parses the whole
-    database (seconds), and a benchmark builds a layer for every episode."""
-    try:
-        import nltk
-        from nltk.corpus.reader.wordnet import WordNetCorpusReader
-    except ImportError as exc:
-        raise LayerUnavailableError(f"nltk not importable: {exc}") from exc
-    # nltk only reads corpora under a root on its data path (NLTK_DATA included).
-    root = str(directory.parent.parent)
-    if root not in nltk.data.path:
-        nltk.data.path.append(root)
-    with warnings.catch_warnings():  # "multilingual functions are not available"
-        warnings.simplefilter("ignore", UserWarning)
-        return WordNetCorpusReader(str(directory), None)
+        levels = self.levels(senses[0].synset, depth)[1:]
+        return list(dict.fromkeys(n for level in levels for s in level for n in self.lemmas(s)))
 
 
 _PROMPT = (
