@@ -178,7 +178,9 @@ def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
                     {"see_tilted": seen, "observed_tilted": [3]}, view)
     assert _verification_steps(actions) == [Action.TURN_LEFT] * 12 + TILTED_LOOK + [Action.STOP]
     check = agent.verifications[0]
-    assert check.passed and check.phi > 0.9  # the three tilted views
+    # The scripted box is at the image centre in all three tilted views: only the view
+    # facing the cup has it over the cup's column, the ±30° ones count nothing.
+    assert check.passed and check.phi == pytest.approx(0.9)
 
 
 @pytest.mark.parametrize("how", ["camera cannot tilt", "look_down off"])

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from oval_ros.detections import Detection
 from oval_ros.navigation.verification import (
     VerificationConfig,
     View,
+    candidate_column,
     describe,
     detection_evidence,
     detection_weight,
@@ -106,3 +109,24 @@ def test_endpoint_requested_without_one_falls_back_with_a_note() -> None:
     result = verify(seen, "cup", [], 0.5, cfg, endpoint=None)
     assert result.source == "detections" and result.phi == pytest.approx(0.9)
     assert "none given" in result.note
+
+
+def test_only_boxes_over_the_candidate_count_when_its_position_is_known() -> None:
+    cup = (2.0, 0.0)  # straight ahead of a base at the origin heading +x
+    ahead = View((Detection("cup", 0.9, (40, 40, 60, 60)),), 100, 100, (0.0, 0.0, 0.0))
+    assert candidate_column(ahead, cup, CFG.hfov, 0.0) == pytest.approx(49.5)
+    left = (2.0, 2.0 * math.tan(math.radians(20.0)))  # 20° to the left: a smaller column
+    column = candidate_column(ahead, left, CFG.hfov, 0.0)
+    assert column is not None and column < 49.5 - 10
+    assert candidate_column(ahead, (-2.0, 0.0), CFG.hfov, 0.0) is None  # behind
+    assert candidate_column(View((), 100, 100), cup, CFG.hfov, 0.0) is None  # no pose
+    # The same cup box, in a view turned away from the candidate: the cup seen there (the
+    # next room) is not evidence for this candidate.
+    away = View(ahead.detections, 100, 100, (0.0, 0.0, math.pi / 2))
+    assert verify([ahead], "cup", [], 0.2, CFG, at=cup).phi == pytest.approx(0.9)
+    assert verify([away], "cup", [], 0.2, CFG, at=cup).phi == 0.0
+    assert not verify([away], "cup", [], 0.2, CFG, at=cup).passed
+    # Off, or without a position: every goal box counts (the earlier rule).
+    anywhere = VerificationConfig(phi_at_candidate=False)
+    assert verify([away], "cup", [], 0.2, anywhere, at=cup).phi == pytest.approx(0.9)
+    assert verify([away], "cup", [], 0.2, CFG).phi == pytest.approx(0.9)

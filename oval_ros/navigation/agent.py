@@ -418,7 +418,7 @@ class OvalAgent:
 
     def _keep_view(self, views: list[View], images: list[NDArray[np.uint8]]) -> None:
         p = self._now
-        views.append(View(p.detections, p.image_width, p.image_height))
+        views.append(View(p.detections, p.image_width, p.image_height, (p.x, p.y, p.yaw)))
         if p.rgb is not None:
             images.append(p.rgb)
 
@@ -435,7 +435,7 @@ class OvalAgent:
         confidence = (now or candidate).confidence
         seen = now is None or before is None or now.observations > before.observations
         return verify(views, self._goal, self._synonyms, confidence, self.config.verification,
-                      self.endpoint, images, seen)
+                      self.endpoint, images, seen, candidate.xy)
 
     def _planning_map(self) -> ObstacleMap:
         """The view's map, plus the cells where forward moves bumped into something (marked

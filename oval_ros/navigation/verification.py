@@ -12,6 +12,14 @@ so one large confident box gives φ ≈ its score, a small or far box counts in 
 its area, and repeated sightings add up. Labels and terms are normalised like memory
 labels and matched with the memory's word-boundary KMP ("cup" ≠ "cupboard").
 
+With ``phi_at_candidate`` (ours; on by default) only boxes over the candidate count: a box
+whose horizontal span, widened by ``candidate_margin`` · W, holds the column the
+candidate's position projects to in that view (pinhole camera of field of view ``hfov``; a
+view that does not face the candidate adds nothing). Without it a goal seen anywhere in
+the 360° (through a doorway, in the next room) lets a wrong candidate pass, and the STOP
+lands metres from the goal; with it that sighting only goes to the memory, which turns it
+into a candidate of its own.
+
 The decision is S = ω·φ + (1 − ω)·C_i ≥ threshold and φ ≥ min_phi. Default threshold
 0.4, our choice (the paper prints none and says its job is to filter out exceptionally low
 scores): the memory's C_i of a small object stays low whatever the view (C decays with
@@ -34,16 +42,19 @@ rejected as before (a phantom, or an object hidden from both looks).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from oval_ros.detections import Detection
+from oval_ros.geometry import wrap_angle
 from oval_ros.goals.labels import normalise_label
 from oval_ros.memory.kmp import names_head
 from oval_ros.navigation.vision_endpoint import VisionEndpoint, VisionEndpointConfig
+from oval_ros.robot import DEFAULT_ROBOT
 
 
 @dataclass(frozen=True)
@@ -51,8 +62,9 @@ class VerificationConfig:
     """ω (paper: 0.5), the stop threshold on S, the sighting gate on φ, the evidence's
     reference box area as a fraction of the image, the number of views K (12 × 30° = 360°),
     whether a failed test at an entry in none of the views looks again with the camera
-    tilted down (LOOK_DOWN / LOOK_UP: off for a base whose camera cannot tilt) and the
-    optional endpoint."""
+    tilted down (LOOK_DOWN / LOOK_UP: off for a base whose camera cannot tilt), the
+    optional endpoint, and whether φ counts only boxes over the candidate (the margin as a
+    fraction of the image width; the camera's field of view and heading on the base)."""
 
     omega: float = 0.5
     threshold: float = 0.4
@@ -62,15 +74,21 @@ class VerificationConfig:
     look_down: bool = True
     use_vision_endpoint: bool = False
     endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
+    phi_at_candidate: bool = True
+    candidate_margin: float = 0.08
+    hfov: float = DEFAULT_ROBOT.sensor.hfov
+    camera_yaw: float = DEFAULT_ROBOT.camera.yaw
 
 
 @dataclass(frozen=True)
 class View:
-    """One of the K views: its detections and image size (and the frame for an endpoint)."""
+    """One of the K views: its detections, image size and the base's pose (x, y, yaw) in
+    the map when it was taken (None: unknown, every box counts)."""
 
     detections: tuple[Detection, ...]
     width: int
     height: int
+    pose: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -110,15 +128,42 @@ def detection_weight(det: Detection, width: int, height: int, area_ref_fraction:
     return max(0.0, min(1.0, det.score)) * min(1.0, det.area / a_ref)
 
 
-def detection_evidence(views: Sequence[View], terms: Sequence[str], area_ref_fraction: float
-                       ) -> float:
-    """φ({V_k}) from detections: 1 − Π_i (1 − w_i) over the goal's boxes in all views."""
+def candidate_column(view: View, at: tuple[float, float], hfov: float, camera_yaw: float
+                     ) -> float | None:
+    """The image column (px) the point ``at`` projects to in ``view`` (None: behind or
+    outside the field of view, or the view's pose is unknown)."""
+    if view.pose is None:
+        return None
+    x, y, yaw = view.pose
+    bearing = wrap_angle(math.atan2(at[1] - y, at[0] - x) - yaw - camera_yaw)
+    if abs(bearing) >= 0.5 * hfov:
+        return None
+    focal = 0.5 * view.width / math.tan(0.5 * hfov)
+    return 0.5 * (view.width - 1) - focal * math.tan(bearing)  # left of the axis: smaller u
+
+
+def detection_evidence(views: Sequence[View], terms: Sequence[str], area_ref_fraction: float,
+                       over: Callable[[View, Detection], bool] | None = None) -> float:
+    """φ({V_k}) from detections: 1 − Π_i (1 − w_i) over the goal's boxes in all views
+    (only those ``over`` accepts, when given)."""
     miss = 1.0
     for view in views:
         for det in view.detections:
-            if label_matches(det.label, terms):
+            if label_matches(det.label, terms) and (over is None or over(view, det)):
                 miss *= 1.0 - detection_weight(det, view.width, view.height, area_ref_fraction)
     return 1.0 - miss
+
+
+def over_point(at: tuple[float, float], config: VerificationConfig
+               ) -> Callable[[View, Detection], bool]:
+    """Whether a box's horizontal span, widened by the margin, holds ``at``'s column."""
+    def accepts(view: View, det: Detection) -> bool:
+        u = candidate_column(view, at, config.hfov, config.camera_yaw)
+        if u is None:
+            return False
+        margin = config.candidate_margin * view.width
+        return det.box[0] - margin <= u <= det.box[2] - 1 + margin
+    return accepts
 
 
 def verification_score(phi: float, confidence: float, omega: float) -> float:
@@ -149,10 +194,12 @@ def verify(
     endpoint: VisionEndpoint | None = None,
     images: Sequence[NDArray[np.uint8]] = (),
     seen: bool = True,
+    at: tuple[float, float] | None = None,
 ) -> VerificationResult:
-    """φ from the endpoint when configured and it answers, else from the detections; then
-    S and the decision (:func:`passes`). ``images`` are the views' RGB frames (endpoint only);
-    ``seen``: whether the entry was observed in any of the views (kept in the result)."""
+    """φ from the endpoint when configured and it answers, else from the detections (over
+    the candidate at ``at`` with ``phi_at_candidate``); then S and the decision
+    (:func:`passes`). ``images`` are the views' RGB frames (endpoint only); ``seen``:
+    whether the entry was observed in any of the views (kept in the result)."""
     terms = goal_terms(goal, synonyms)
     phi: float | None = None
     source, note = "detections", ""
@@ -165,7 +212,8 @@ def verify(
             if phi is not None:
                 source = "endpoint"
     if phi is None:
-        phi = detection_evidence(views, terms, config.area_ref_fraction)
+        over = over_point(at, config) if config.phi_at_candidate and at is not None else None
+        phi = detection_evidence(views, terms, config.area_ref_fraction, over)
     score = verification_score(phi, confidence, config.omega)
     return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note,
                               seen)
