@@ -35,7 +35,6 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pil</exec_depend>
-  <exec_depend>python3-nltk</exec_depend>  <!-- the WordNet layer of goal resolution -->
   <!-- Imported but without a rosdep key: install them with pip (requirements.txt pins them).
   pip: pybullet (the simulator, sim_bridge)
   pip: rosbags (oval_mission -record: rosbag2 MCAP bags without a ROS install)

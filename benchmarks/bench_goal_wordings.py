@@ -1,7 +1,7 @@
 """How well typed goals resolve to the simulator's categories, per layer configuration.
 
 For every configuration (lexicon only; the default install's layers: lexicon, spelling,
-embedding; and with WordNet where its data is prepared) prints the share of the wording set
+embedding; and with the packaged WordNet) prints the share of the wording set
 resolved to the right category, the false matches (wrong category, or a negative resolved
 to any), the right ones per layer and per kind of wording, the time per resolution, and
 every wording that was not right. Run from the repository root:
@@ -21,7 +21,7 @@ from oval_ros.goals.wordings import judge, load_wordings, summarise
 
 
 def configurations() -> dict[str, GoalResolver]:
-    """The resolvers compared (WordNet only where its data is prepared)."""
+    """The resolvers compared (WordNet only where its packaged data is readable)."""
     lexicon_only = SynonymProvider()
     out = {"lexicon only": GoalResolver(lexicon_only, spelling=False),
            "lexicon+spelling+embedding": GoalResolver(
