@@ -7,9 +7,17 @@ import random
 import pytest
 
 from oval_ros.goals.embedding import ConceptMatcher
+from oval_ros.goals.labels import normalise_label
 from oval_ros.goals.resolution import GoalResolver
 from oval_ros.goals.synonyms import SynonymProvider
-from oval_ros.goals.wordings import judge, load_wordings, summarise, wording_for
+from oval_ros.goals.wordings import (
+    FRESH_WORDINGS,
+    SPLITS,
+    judge,
+    load_wordings,
+    summarise,
+    wording_for,
+)
 from sim_bridge.labeller import load_vocabulary
 
 KINDS = {"other", "variant", "noise", "article", "modifier", "plural", "typo", "negative"}
@@ -46,3 +54,21 @@ def test_a_random_wording_is_seeded_and_of_its_category() -> None:
     assert a == wording_for("sofa", wordings, random.Random(3))
     assert a in {w.text for w in wordings if w.category == "sofa"}
     assert wording_for("unicorn", wordings, random.Random(3)) == "unicorn"
+
+
+def test_the_fresh_set_is_new_to_the_lexicon_and_split_in_two_halves() -> None:
+    fresh = load_wordings(FRESH_WORDINGS)
+    lexicon = SynonymProvider().lexicon
+    known = {normalise_label(w.text) for w in load_wordings()}
+    texts = [normalise_label(w.text) for w in fresh]
+    assert not [t for t in texts if lexicon.knows(t) or t in known]
+    assert len(set(texts)) == len(texts) and {w.split for w in fresh} == set(SPLITS)
+    halves = [load_wordings(FRESH_WORDINGS, split) for split in SPLITS]
+    kinds = {w.kind for w in fresh}
+    assert abs(len(halves[0]) - len(halves[1])) <= len(kinds)  # alternating within a kind
+    for kind in kinds:  # every kind in both halves
+        assert all(any(w.kind == kind for w in half) for half in halves), kind
+    categories = set(load_vocabulary().wordings)
+    assert {w.category for w in fresh if w.category} <= categories
+    with pytest.raises(ValueError):
+        load_wordings(FRESH_WORDINGS, "test")

@@ -21,23 +21,34 @@ from oval_ros.goals.labels import DATA_DIR, normalise_label
 from oval_ros.goals.resolution import GoalResolver, ResolvedGoal
 
 DEFAULT_WORDINGS = DATA_DIR / "goal_wordings.yaml"
+# Written for generalisation before any tuning against it, in two halves (its header).
+FRESH_WORDINGS = DATA_DIR / "goal_wordings_fresh.yaml"
+SPLITS = ("development", "held_out")
 
 
 @dataclass(frozen=True)
 class Wording:
-    """A typed goal, the category it names (None for a negative) and its kind."""
+    """A typed goal, the category it names (None for a negative), its kind and the half of
+    its set it belongs to ("" for a set without halves)."""
 
     text: str
     category: str | None
     kind: str
+    split: str = ""
 
 
-def load_wordings(path: Path = DEFAULT_WORDINGS) -> list[Wording]:
-    """The set's wordings, then its negatives (kind "negative")."""
+def load_wordings(path: Path = DEFAULT_WORDINGS, split: str | None = None) -> list[Wording]:
+    """The set's wordings, then its negatives (kind "negative"); only those of ``split``
+    ("development" or "held_out") when given."""
+    if split is not None and split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, not {split!r}")
     raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    out = [Wording(str(w["text"]), str(cat), str(w["kind"]))
+    out = [Wording(str(w["text"]), str(cat), str(w["kind"]), str(w.get("split", "")))
            for cat, items in raw["wordings"].items() for w in items]
-    return out + [Wording(str(n), None, "negative") for n in raw.get("negatives", [])]
+    for n in raw.get("negatives", []):
+        text, half = (n["text"], n.get("split", "")) if isinstance(n, dict) else (n, "")
+        out.append(Wording(str(text), None, "negative", str(half)))
+    return out if split is None else [w for w in out if w.split == split]
 
 
 @dataclass(frozen=True)
