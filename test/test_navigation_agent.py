@@ -161,10 +161,11 @@ def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_before_rejection
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {}, view)
     assert _verification_steps(actions)[:18] == [Action.TURN_LEFT] * 12 + TILTED_LOOK
-    assert len(agent.verifications) == 1
+    # Unseen, level and tilted down: looked at again from the other side first.
+    assert len(agent.verifications) == 2 and actions.count(Action.LOOK_DOWN) == 2
     check = agent.verifications[0]
     assert not check.passed and not check.seen and "none of the views" in describe(check)
-    # Unseen level and tilted down (a phantom): rejected as any failed entry.
+    # Unseen from both sides (a phantom): rejected as any failed entry.
     assert view.rejected == [(3, ["cup"])] and (3, "cup") in lifelong.tried_candidates
     assert run.outcome is not None and run.outcome.candidates_tried == 1
 
@@ -193,7 +194,8 @@ def test_without_a_tilting_camera_the_unseen_entry_is_rejected_level(how: str) -
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
                     {"tilts": False}, view)
     assert Action.LOOK_UP not in actions
-    assert actions.count(Action.LOOK_DOWN) == (1 if look_down else 0)  # tried once, no tilt
+    # Tried once per side (two sides: the entry was in none of the views), no tilt.
+    assert actions.count(Action.LOOK_DOWN) == (2 if look_down else 0)
     assert not agent.verifications[0].seen and view.rejected == [(3, ["cup"])]
 
 
@@ -236,3 +238,49 @@ def test_a_goal_modifier_picks_the_candidate_that_holds_it_before_confidence() -
         drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": []})
         target = agent.progress()[1]
         assert target is not None and target.entry_id == first, preferences
+
+
+class RecordingAgent(OvalAgent):
+    """An agent that notes where it stood at each verification."""
+
+    spots: list[tuple[float, float]]
+
+    def _verify(self, candidate: Candidate) -> Any:
+        self.spots = [*getattr(self, "spots", []), self._now.xy]
+        return (yield from super()._verify(candidate))
+
+
+@pytest.mark.parametrize("attempts", [1, 0])
+def test_an_inconclusive_check_is_repeated_from_another_side_a_clear_one_is_final(
+        attempts: int) -> None:
+    view = ScriptedView(free_room(), [LOW_CUP])
+    config = AgentConfig(max_steps=200, reapproach_attempts=attempts)
+    agent = RecordingAgent(config, view, LifelongState(), seed=0)
+    drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+          {"tilts": False}, view)
+    assert len(agent.verifications) == 1 + attempts and view.rejected == [(3, ["cup"])]
+    if attempts:  # the second stand-off is round the cup from the first (the follower
+        # arrives within its tolerance of the chosen point, 135° round), not beside it
+        a, b = (math.atan2(p[1] - LOW_CUP.xy[1], p[0] - LOW_CUP.xy[0]) for p in agent.spots)
+        assert abs(math.remainder(a - b, 2 * math.pi)) >= math.radians(90)
+
+
+def test_a_seen_entry_with_no_goal_box_over_it_is_rejected_at_once() -> None:
+    view = ScriptedView(free_room(), [LOW_CUP])
+    agent = OvalAgent(AgentConfig(max_steps=200), view, LifelongState(), seed=0)
+    drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+          {"observed": [3]}, view)
+    assert len(agent.verifications) == 1 and agent.verifications[0].seen
+
+
+def test_with_nothing_left_the_agent_searches_unsearched_space_before_walking() -> None:
+    outcomes = {}
+    for search in (True, False):
+        agent = OvalAgent(AgentConfig(max_steps=80, search_unsearched=search),
+                          ScriptedView(free_room(8.0)), LifelongState(), seed=0)
+        run = AgentRun(agent, "cup", [])
+        drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {})
+        assert run.outcome is not None
+        outcomes[search] = run.outcome.final_target
+    assert outcomes[True] is not None and outcomes[True].kind is TargetKind.VIEWPOINT
+    assert outcomes[False] is None  # the random walk has no target

@@ -94,6 +94,10 @@ class AgentConfig:
     ``search_unsearched``: with no frontier and no candidate left, look around from
     viewpoints over the explored space the camera has not seen closely enough to recognise
     the goal in (:mod:`oval_ros.navigation.searched`) before walking at random.
+    ``reapproach_attempts``: how often a candidate whose verification was inconclusive (in
+    none of the views, or weak goal evidence over it) is verified again from another side
+    (a stand-off at least ``reapproach_angle`` round the candidate from the robot) before it
+    is rejected.
     """
 
     max_steps: int = 500
@@ -111,6 +115,8 @@ class AgentConfig:
     random_walk_forward: int = 8
     search_unsearched: bool = True
     viewpoints: ViewpointConfig = field(default_factory=ViewpointConfig)
+    reapproach_attempts: int = 1
+    reapproach_angle: float = math.radians(135.0)
 
 
 # The tilted look at an entry the 12 views missed, after the view facing it: a view
@@ -219,7 +225,9 @@ class OvalAgent:
         """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
         candidate that cannot be reached is marked tried; at one that fails verification the
         memory is also told "this entry is not a <goal>" (its goal evidence is discounted;
-        the object stays remembered for other goals)."""
+        the object stays remembered for other goals). An inconclusive failure (the entry in
+        none of the views, or weak goal evidence over it) is looked at again from another
+        stand-off first, ``reapproach_attempts`` times."""
         target = Target(TargetKind.CANDIDATE, candidate.xy, candidate.id, candidate.label)
         self._target = target
         self.phase = "going_to_candidate"
@@ -227,19 +235,56 @@ class OvalAgent:
         if result is not GoResult.ARRIVED:
             self._mark_tried(candidate)
             return False
-        yield from self._face(candidate.xy)
-        if not self.config.use_verification:
-            self._reason = EndReason.ARRIVED
-            return True
-        check = yield from self._verify(candidate)
-        self._target = replace(target, score=check.score)
-        if check.passed:
-            self._reason = EndReason.VERIFIED
-            return True
+        for attempt in range(1 + self.config.reapproach_attempts):
+            if attempt:
+                spot = self._other_standoff(candidate)
+                if spot is None:
+                    break
+                self.phase = "going_to_candidate"
+                if (yield from self._go_to(spot, None, watch=None)) is not GoResult.ARRIVED:
+                    break
+            yield from self._face(candidate.xy)
+            if not self.config.use_verification:
+                self._reason = EndReason.ARRIVED
+                return True
+            check = yield from self._verify(candidate)
+            self._target = replace(target, score=check.score)
+            if check.passed:
+                self._reason = EndReason.VERIFIED
+                return True
+            if check.seen and check.phi == 0.0:  # seen, and no goal box over it: not it
+                break
         self.view.reject_entry(candidate.id, self._terms)
         self._failed_spots.append(candidate.xy)
         self._mark_tried(candidate)
         return False
+
+    def _other_standoff(self, candidate: Candidate) -> tuple[float, float] | None:
+        """A navigable, reachable point ``goal_radius`` minus the follower's tolerance from
+        the candidate, at least ``reapproach_angle`` round it from where the robot stands,
+        the shortest path first (None: no such point)."""
+        omap = self._planning_map()
+        f = distance_field(omap, self._now.xy, self.config.follower.planner)
+        if f is None:
+            return None
+        r = max(self.config.goal_radius - self.config.follower.goal_tolerance, omap.resolution)
+        here = math.atan2(self._now.y - candidate.xy[1], self._now.x - candidate.xy[0])
+        angles = here + np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
+        spots = np.stack([candidate.xy[0] + r * np.cos(angles),
+                          candidate.xy[1] + r * np.sin(angles)], axis=1)
+        round_it = np.abs(np.angle(np.exp(1j * (angles - here))))
+        far = round_it >= self.config.reapproach_angle - 1e-9
+        rows, cols = omap.world_to_index(spots)
+        h, w = omap.obstacle.shape
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        nav = np.zeros(len(spots), dtype=bool)
+        nav[inside] = omap.navigable()[rows[inside], cols[inside]]
+        length = f.at(spots)
+        ok = far & nav & np.isfinite(length)
+        if not ok.any():
+            return None
+        i = int(np.argmin(np.where(ok, length, np.inf)))
+        return (float(spots[i, 0]), float(spots[i, 1]))
 
     def _explore(self, frontier: Frontier) -> Steps:
         """Go to a frontier, mark it tried, look around there. A trip cut short by a new
