@@ -58,12 +58,18 @@ def test_overrides_set_nested_fields() -> None:
     paper = method_config("paper-memory", BASE).system.memory.association
     assert paper.mode is AssociationMode.PAPER
     assert BASE.system.memory.association.mode is AssociationMode.INSTANCE
+    agent = BASE.system.agent
+    assert agent.search_unsearched and agent.verification.phi_at_candidate
+    assert agent.reapproach_attempts == 1
+    assert not method_config("no-searched-area", BASE).system.agent.search_unsearched
+    assert not method_config("phi-anywhere", BASE).system.agent.verification.phi_at_candidate
+    assert method_config("no-reapproach", BASE).system.agent.reapproach_attempts == 0
     with pytest.raises(ValueError, match="no field"):
         set_path(MethodConfig(), "system.agent.no_such_switch", 1)
     with pytest.raises(ValueError, match="unknown method"):
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
-    assert len(METHODS) == 11
+    assert len(METHODS) == 14
 
 
 def test_closed_set_labeller_drops_open_vocabulary_labels() -> None:

@@ -87,6 +87,15 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("no-distance", "o_d off", {"system.agent.scoring.use_distance": False}),
     Method("no-semantic", "o_s off", {"system.agent.scoring.use_semantic": False}),
     Method("no-footprint", "o_f off", {"system.agent.scoring.use_footprint": False}),
+    Method("no-searched-area", "random walk once no frontier and no candidate is left", {
+        "system.agent.search_unsearched": False,
+    }),
+    Method("phi-anywhere", "verification counts goal boxes anywhere in the 360 deg", {
+        "system.agent.verification.phi_at_candidate": False,
+    }),
+    Method("no-reapproach", "an inconclusive verification is final", {
+        "system.agent.reapproach_attempts": 0,
+    }),
 )}
 
 
