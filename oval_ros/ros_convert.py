@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import array
 import math
+from dataclasses import fields
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -19,10 +21,12 @@ from numpy.typing import NDArray
 from oval_interfaces.msg import Detection as DetectionMsg
 from oval_interfaces.msg import Detections as DetectionsMsg
 from oval_interfaces.msg import Frontier as FrontierMsg
-from oval_interfaces.msg import FrontierArray, MemoryEntryArray
+from oval_interfaces.msg import FrontierArray, MemoryEntryArray, NavigationStatus
 from oval_interfaces.msg import MemoryEntry as MemoryEntryMsg
+from oval_interfaces.srv import ExecuteAction, QueryMemory
 from sensor_msgs.msg import CameraInfo, Image, RegionOfInterest
-from std_msgs.msg import Header
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
 
 from oval_ros.detections import Detection
 from oval_ros.geometry import CameraIntrinsics, FloatArray
@@ -32,6 +36,9 @@ from oval_ros.mapping.map_io import MapLimits
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.memory.entry import MemoryEntry
 from oval_ros.memory.feed import MemoryUpdate
+from oval_ros.navigation.goal_report import STATE_NAMES, GoalReport
+from oval_ros.navigation.goal_runner import QueryAnswer, StepAnswer
+from oval_ros.navigation.percept import Target, TargetKind
 
 # encoding -> (numpy dtype, channels)
 _ENCODINGS: dict[str, tuple[type, int]] = {
@@ -450,3 +457,63 @@ def msg_to_entry(msg: MemoryEntryMsg) -> MemoryEntry:
         labels=dict(zip((str(v) for v in msg.labels), weights, strict=True)),
         rejections=int(msg.rejections), extent=float(msg.extent),
     )
+
+
+# NavigationStatus's STATE_* numbers by state name (FindObject.Feedback's state is one too).
+STATE_NUMBERS: dict[str, int] = {
+    name: getattr(NavigationStatus, f"STATE_{name.upper()}") for name in STATE_NAMES}
+
+
+def report_to_msg(report: GoalReport, cls: type[Any]) -> Any:
+    """A NavigationStatus, FindObject.Feedback or FindObject.Result (``cls``) with every
+    field it has taken from ``report``: ``state`` as the STATE_* number, ``state_name`` its
+    name, ``stopped`` from the outcome (a status's header is the caller's)."""
+    values = {f.name: getattr(report, f.name) for f in fields(report)}
+    values.update(state=STATE_NUMBERS[report.state], state_name=report.state,
+                  stopped=report.stopped)
+    wanted = cls.get_fields_and_field_types()
+    return cls(**{name: list(v) if isinstance(v, tuple) else v
+                  for name, v in values.items() if name in wanted})
+
+
+def goal_markers(header: Header, target: Target | None,
+                 path: tuple[tuple[float, float], ...]) -> MarkerArray:
+    """The markers of a running goal: its planned path (a red line, when it has two
+    points) and its target (a disc: orange for a memory candidate, blue for a frontier)."""
+    markers = MarkerArray(markers=[Marker(header=header, action=Marker.DELETEALL)])
+    if len(path) > 1:
+        line = Marker(header=header, ns="path", id=0, type=Marker.LINE_STRIP,
+                      action=Marker.ADD, color=ColorRGBA(r=0.9, g=0.1, b=0.1, a=0.9))
+        line.pose.orientation.w = 1.0
+        line.scale.x = 0.04
+        line.points = [Point(x=x, y=y, z=0.02) for x, y in path]
+        markers.markers.append(line)
+    if target is not None:
+        m = Marker(header=header, ns="target", id=0, type=Marker.CYLINDER, action=Marker.ADD)
+        m.pose.position = Point(x=float(target.xy[0]), y=float(target.xy[1]), z=0.05)
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 0.3
+        m.scale.z = 0.1
+        candidate = target.kind is TargetKind.CANDIDATE
+        m.color = ColorRGBA(r=1.0 if candidate else 0.2, g=0.4, b=0.0 if candidate else 1.0,
+                            a=0.8)
+        m.text = target.label
+        markers.markers.append(m)
+    return markers
+
+
+def query_answer(response: QueryMemory.Response | None) -> QueryAnswer:
+    """memory/query's response as the goal runner takes it (None: the call failed)."""
+    if response is None:
+        return QueryAnswer(False, "memory/query failed without an answer")
+    return QueryAnswer(bool(response.success), str(response.message), tuple(response.terms),
+                       tuple(response.synonym_sources), tuple(response.modifiers),
+                       bool(response.known))
+
+
+def step_answer(response: ExecuteAction.Response | None) -> StepAnswer:
+    """An ExecuteAction response as the goal runner takes it (None: the call failed)."""
+    if response is None:
+        return StepAnswer(False, "the call failed without an answer")
+    return StepAnswer(bool(response.success), str(response.message), bool(response.collided),
+                      stamp_to_ns(response.stamp))

@@ -1,0 +1,99 @@
+"""The navigation node's runtime parameters as plain data, and what they configure.
+
+:data:`TUNABLE` lists each (name, default, description, low, high) in declaration order; the
+ranges are the descriptors' (rclpy enforces them), the rest is validated by building the
+configurations from them (:func:`runner_config`, :func:`agent_config`). The goal runner's
+(:data:`RUNNER`) apply at once, to the running goal too; the others (:data:`AGENT`)
+configure the agent, built per goal (:data:`NEXT_GOAL`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+from oval_ros.mapping.scoring import Choice, ScoringConfig
+from oval_ros.navigation.agent import AgentConfig, FrontierPolicy
+from oval_ros.navigation.goal_runner import RunnerConfig
+from oval_ros.navigation.verification import VerificationConfig
+from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
+
+
+class Tunable(NamedTuple):
+    """One runtime parameter: its name, default, description and range (None: no range)."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None
+    high: float | None
+
+
+TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
+    ("sync_timeout", 10.0, "wait at most this long for the map, frontiers and memory of a "
+     "frame (s)", 0.1, 600.0),
+    ("step_timeout", 30.0, "answer timeout of the action service and memory/query (s)",
+     0.1, 600.0),
+    ("query_retry", 3.0, "memory/query is sent again when unanswered this long (s)",
+     0.1, 600.0),
+    ("action_retry", 10.0, "an action unanswered this long is followed by a STOP (no-op) "
+     "that fetches the current frame; actions are never resent (s)", 0.1, 600.0),
+    ("a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
+    ("a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
+    ("a_f", 1.0, "A_f, weight of the footprint term o_f", 0.0, 100.0),
+    ("sigma_d", 1.0, "sigma of o_d's kernel (m)", 0.01, 100.0),
+    ("sigma_s", 1.0, "sigma of o_s's kernel (m)", 0.01, 100.0),
+    ("sigma_f", 1.0, "sigma of o_f's kernel (m)", 0.01, 100.0),
+    ("d_th", 5.0, "o_d is 0 beyond this distance (m)", 0.0, 1000.0),
+    ("use_distance", True, "use o_d", None, None),
+    ("use_semantic", True, "use o_s", None, None),
+    ("use_footprint", True, "use o_f", None, None),
+    ("frontier_choice", "argmax", "argmax or softmax", None, None),
+    ("softmax_temperature", 0.1, "softmax temperature", 1e-3, 100.0),
+    ("max_steps", 500, "step budget per goal", 1, 100000),
+    ("look_around_turns", 12, "30-degree turns of a look-around", 0, 36),
+    ("goal_radius", 0.7, "a candidate is reached within this distance (m)", 0.05, 5.0),
+    ("target_step_cap", 150, "steps before a target is given up", 1, 100000),
+    ("frontier_policy", "score", "score (OVAL) or nearest", None, None),
+    ("use_verification", True, "verify before STOP", None, None),
+    ("omega", 0.5, "S = omega*phi + (1-omega)*C", 0.0, 1.0),
+    ("verify_threshold", 0.4, "STOP iff S >= this", 0.0, 1.0),
+    ("verify_min_phi", 0.2, "STOP also needs phi >= this (0 = the paper's rule: S alone)",
+     0.0, 1.0),
+    ("verify_look_down", True, "an entry in none of the 12 views is looked at again with "
+     "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",
+     None, None),
+))
+RUNNER = frozenset({"sync_timeout", "step_timeout", "query_retry", "action_retry"})
+AGENT = frozenset(t.name for t in TUNABLE) - RUNNER
+# When an agent parameter's change takes effect (the runner's apply at once).
+NEXT_GOAL = "applies from the next goal"
+
+
+def runner_config(values: Mapping[str, Any]) -> RunnerConfig:
+    """The goal runner's timeouts from parameter values."""
+    return RunnerConfig(sync_timeout=float(values["sync_timeout"]),
+                        step_timeout=float(values["step_timeout"]),
+                        query_retry=float(values["query_retry"]),
+                        action_retry=float(values["action_retry"]))
+
+
+def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
+                 endpoint: VisionEndpointConfig) -> AgentConfig:
+    """Algorithm 1's configuration from parameter values (ValueError when one is invalid)."""
+    v = values
+    scoring = ScoringConfig(
+        a_d=v["a_d"], a_s=v["a_s"], a_f=v["a_f"], sigma_d=v["sigma_d"], sigma_s=v["sigma_s"],
+        sigma_f=v["sigma_f"], d_th=v["d_th"], use_distance=v["use_distance"],
+        use_semantic=v["use_semantic"], use_footprint=v["use_footprint"],
+        choice=Choice(v["frontier_choice"]), temperature=v["softmax_temperature"])
+    return AgentConfig(
+        max_steps=v["max_steps"], look_around_turns=v["look_around_turns"],
+        goal_radius=v["goal_radius"], target_step_cap=v["target_step_cap"],
+        frontier_policy=FrontierPolicy(v["frontier_policy"]), scoring=scoring,
+        use_verification=v["use_verification"],
+        verification=VerificationConfig(
+            omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
+            look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,
+            endpoint=endpoint))
+
