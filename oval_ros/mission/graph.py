@@ -59,10 +59,20 @@ class NodeGraph:
         <log_dir>/<node>.log."""
         self.log_dir.mkdir(parents=True, exist_ok=True)
         for spec in self.nodes:
-            cmd = [executable(spec.executable), *spec.ros_args(config_dir())]
-            log = (self.log_dir / f"{spec.name}.log").open("wb")
-            self.procs[spec.name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                                     env=self.env, start_new_session=True)
+            self._spawn(spec, "wb")
+
+    def restart(self, name: str) -> None:
+        """Start node ``name`` again once its process has exited (a node killed mid-run),
+        appending to its log; the other processes are left alone."""
+        if self.procs[name].poll() is None:
+            raise RuntimeError(f"{name} is still running")
+        self._spawn(next(s for s in self.nodes if s.name == name), "ab")
+
+    def _spawn(self, spec: NodeSpec, log_mode: str) -> None:
+        cmd = [executable(spec.executable), *spec.ros_args(config_dir())]
+        log = (self.log_dir / f"{spec.name}.log").open(log_mode)
+        self.procs[spec.name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                 env=self.env, start_new_session=True)
 
     def dead(self) -> list[str]:
         """Nodes that have exited."""
