@@ -106,7 +106,9 @@ def generate_objectnav_episodes(
     for fl in sorted(world.floors, key=lambda f: f.index):
         gt = floor_ground_truth(world, fl.index)
         cats = sorted({o.category for o in world.objects if o.floor == fl.index})
-        reachable = [c for c in cats if np.isfinite(gt.distance_to_goal(c)).any()]
+        # A goal is reachable iff it has a free success cell (its distance there is 0):
+        # the mask, not the distance field, so only the drawn goals' fields are computed.
+        reachable = [c for c in cats if gt.success_mask(c).any()]
         cells = np.argwhere(gt.grid.free)
         if reachable and len(cells):
             floors.append((fl, gt, reachable, cells))

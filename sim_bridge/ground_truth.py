@@ -265,8 +265,18 @@ class FloorGroundTruth:
         return best
 
 
-_CACHE: OrderedDict[tuple, FloorGroundTruth] = OrderedDict()
-_CACHE_SIZE = 16
+# Ground truth of the most recently used worlds (all their floors and parameter variants),
+# keyed by world content hash. A floor holds its free-cell graph (1-2 MB) and a distance
+# field (0.3-0.5 MB) per goal asked, so the bound is in worlds: the loaded one plus the one
+# before it (a refused reset keeps it; a dataset is run world by world). A bound of 16
+# floors kept ~230 MB alive over resets into ever new worlds (issue 27).
+GROUND_TRUTH_CACHE_WORLDS = 2
+_CACHE: OrderedDict[str, dict[tuple, FloorGroundTruth]] = OrderedDict()
+
+
+def cached_worlds() -> tuple[str, ...]:
+    """Content hashes of the worlds whose ground truth is cached, least recent first."""
+    return tuple(_CACHE)
 
 
 def floor_ground_truth(
@@ -277,17 +287,18 @@ def floor_ground_truth(
     height_band: tuple[float, float] = (0.02, 1.5),
     success_distance: float = SUCCESS_DISTANCE,
 ) -> FloorGroundTruth:
-    """The (cached per world content hash, floor and parameters) ground truth of a floor."""
-    key = (world.content_hash(), floor, resolution, robot_radius, height_band, success_distance)
-    if key in _CACHE:
-        _CACHE.move_to_end(key)
-        return _CACHE[key]
-    grid = free_space_grid(world, floor, resolution, robot_radius, height_band)
-    gt = FloorGroundTruth(world, floor, grid, success_distance)
-    _CACHE[key] = gt
-    if len(_CACHE) > _CACHE_SIZE:
+    """The ground truth of a floor, cached per world content hash (see
+    :data:`GROUND_TRUTH_CACHE_WORLDS`), floor and parameters."""
+    world_key = world.content_hash()
+    floors = _CACHE.pop(world_key, {})
+    _CACHE[world_key] = floors
+    while len(_CACHE) > GROUND_TRUTH_CACHE_WORLDS:
         _CACHE.popitem(last=False)
-    return gt
+    key = (floor, resolution, robot_radius, height_band, success_distance)
+    if key not in floors:
+        grid = free_space_grid(world, floor, resolution, robot_radius, height_band)
+        floors[key] = FloorGroundTruth(world, floor, grid, success_distance)
+    return floors[key]
 
 
 def success_points(world: World, category: str, floor: int) -> FloatArray:
