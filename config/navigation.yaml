@@ -17,6 +17,8 @@
     vlm_model: ""                 # vision model ("" = env OVAL_VLM_MODEL); key only from env OVAL_VLM_API_KEY
     vlm_timeout: 30.0             # endpoint timeout (s); on failure phi comes from detections
     use_vision_endpoint: false    # phi from the vision endpoint instead of detections
+    min_box_fraction: 0.004       # smallest box (image fraction) the detector names reliably:
+                                  # how close a place must be seen to count as searched
     # --- settable at runtime (validated), applied at once ---
     max_goal_length: 64           # longer goal strings are refused
     sync_timeout: 10.0            # wait this long for map/frontiers/memory of a frame (s)
@@ -46,3 +48,6 @@
     verify_threshold: 0.4         # STOP iff S >= this ...
     verify_min_phi: 0.2           # ... and phi >= this (0 = the paper's rule: S alone)
     verify_look_down: true        # an entry in none of the views: look again tilted down
+    verify_at_candidate: true     # phi counts only goal boxes over the candidate's column
+    reapproach_attempts: 1        # an inconclusive verification: again from another side
+    search_unsearched: true       # nothing left: search where the goal could not be seen yet

@@ -81,8 +81,9 @@ def test_a_goal_ended_while_running_keeps_its_progress() -> None:
 
 
 def test_state_names_and_unknown_phases() -> None:
-    assert STATE_NAMES[0] == "idle" and STATE_NAMES[-1] == "done"
+    assert STATE_NAMES[0] == "idle" and "done" in STATE_NAMES
     assert state_of(FakeRunner(agent=FakeAgent("random_walk"))) == "random_walk"
+    assert state_of(FakeRunner(agent=FakeAgent("searching"))) == "searching"
     assert state_of(FakeRunner(agent=FakeAgent("daydreaming"))) == "idle"
     with pytest.raises(ValueError, match="unknown state"):
         GoalReport(state="daydreaming")

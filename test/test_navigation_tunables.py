@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Any
 
 import pytest
 
 from oval_ros.mapping.scoring import Choice
-from oval_ros.navigation.agent import FrontierPolicy
+from oval_ros.navigation.agent import AgentConfig, FrontierPolicy
 from oval_ros.navigation.tunables import AGENT, RUNNER, TUNABLE, agent_config, runner_config
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
+from oval_ros.robot import DEFAULT_ROBOT
 
 DEFAULTS: dict[str, Any] = {t.name: t.default for t in TUNABLE}
 ENDPOINT = VisionEndpointConfig(base_url="http://x", model="m", timeout=5.0)
@@ -17,7 +20,7 @@ ENDPOINT = VisionEndpointConfig(base_url="http://x", model="m", timeout=5.0)
 
 def test_the_table_is_split_into_runner_and_agent() -> None:
     names = [t.name for t in TUNABLE]
-    assert len(names) == len(set(names)) == 26
+    assert len(names) == len(set(names)) == 29
     assert RUNNER | AGENT == set(names) and not RUNNER & AGENT
     assert RUNNER == {"sync_timeout", "step_timeout", "query_retry", "action_retry"}
     for t in TUNABLE:
@@ -44,6 +47,19 @@ def test_agent_config_from_values() -> None:
     v = config.verification
     assert (v.omega, v.threshold, v.min_phi, v.look_down) == (0.7, 0.4, 0.2, False)
     assert v.use_vision_endpoint and v.endpoint == ENDPOINT
+
+
+def test_the_search_switches_and_the_robots_camera_reach_the_agent() -> None:
+    # The table's defaults are the agent's.
+    assert agent_config(DEFAULTS, False, VisionEndpointConfig()) == AgentConfig()
+    narrow = dataclasses.replace(DEFAULT_ROBOT, sensor=dataclasses.replace(
+        DEFAULT_ROBOT.sensor, hfov=math.radians(60.0)))
+    values = {**DEFAULTS, "search_unsearched": False, "reapproach_attempts": 0,
+              "verify_at_candidate": False}
+    config = agent_config(values, False, ENDPOINT, narrow)
+    assert not config.search_unsearched and config.reapproach_attempts == 0
+    assert not config.verification.phi_at_candidate
+    assert config.verification.hfov == pytest.approx(math.radians(60.0))
 
 
 @pytest.mark.parametrize(("name", "value"), [("frontier_choice", "greedy"),

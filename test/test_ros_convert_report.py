@@ -32,7 +32,7 @@ def test_state_numbers_are_the_message_constants() -> None:
         NavigationStatus.STATE_IDLE, NavigationStatus.STATE_LOOKING_AROUND,
         NavigationStatus.STATE_GOING_TO_CANDIDATE, NavigationStatus.STATE_VERIFYING,
         NavigationStatus.STATE_EXPLORING, NavigationStatus.STATE_RANDOM_WALK,
-        NavigationStatus.STATE_DONE]
+        NavigationStatus.STATE_DONE, NavigationStatus.STATE_SEARCHING]
 
 
 def test_every_field_of_the_three_messages_comes_from_the_report() -> None:

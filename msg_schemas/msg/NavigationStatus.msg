@@ -6,6 +6,9 @@ uint8 STATE_VERIFYING=3
 uint8 STATE_EXPLORING=4
 uint8 STATE_RANDOM_WALK=5
 uint8 STATE_DONE=6
+# Looking around from a viewpoint over explored space not yet seen closely enough to
+# recognise the goal (no frontier and no memory candidate left).
+uint8 STATE_SEARCHING=7
 
 std_msgs/Header header
 uint8 state

@@ -16,7 +16,7 @@ from oval_ros.navigation.percept import EpisodeOutcome, Target
 # The agent's phases as status states, in the messages' STATE_* order; "done" only ends a
 # goal.
 STATE_NAMES = ("idle", "looking_around", "going_to_candidate", "verifying", "exploring",
-               "random_walk", "done")
+               "random_walk", "done", "searching")
 
 
 class AgentView(Protocol):

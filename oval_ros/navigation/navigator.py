@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import uuid
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from oval_ros.goals.labels import LabelPreprocessor
 from oval_ros.goals.synonyms import LexiconLayer
@@ -31,7 +31,8 @@ from oval_ros.navigation.goal_runner import (
     Reporter,
     RunnerConfig,
 )
-from oval_ros.navigation.lifelong import LifelongState
+from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
+from oval_ros.navigation.searched import SearchedConfig
 from oval_ros.navigation.world_view import MirrorWorldView
 from oval_ros.robot import RobotDescription
 
@@ -57,6 +58,7 @@ class NavigatorSetup:
     action_service: str  # named in the runner's messages
     max_future_ns: int
     slop_ns: int
+    searched: SearchedConfig = field(default_factory=SearchedConfig)
 
 
 class Navigator:
@@ -73,7 +75,7 @@ class Navigator:
         self.feed = MemoryFeed()
         self.view = MirrorWorldView(setup.map_config, request_rejection, setup.query_config,
                                     setup.evidence)
-        self.lifelong = LifelongState()
+        self.lifelong = LifelongState(LifelongConfig(searched=setup.searched))
         self.table = CooccurrenceTable.load()
         self.lexicon = LexiconLayer()
         # Replaced by the runtime parameters (the runner's timeouts by the node, which also

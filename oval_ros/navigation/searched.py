@@ -35,7 +35,7 @@ from oval_ros.goals.labels import DATA_DIR
 from oval_ros.mapping.grid import GrowingGrid
 from oval_ros.mapping.obstacle_map import ObstacleMap
 from oval_ros.mapping.scoring import CooccurrenceTable, ScoringConfig, semantic_term
-from oval_ros.robot import DEFAULT_ROBOT
+from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
 
 DEFAULT_SIZES = DATA_DIR / "object_sizes.yaml"
 FloatArray = NDArray[np.float64]
@@ -63,6 +63,12 @@ class SearchedConfig:
         if not (self.max_range > 0.0 and 0.0 < self.hfov < math.pi and self.rays >= 2
                 and self.default_size > 0.0):
             raise ValueError("need max_range > 0, 0 < hfov < pi, rays >= 2, default_size > 0")
+
+
+def searched_config(robot: RobotDescription, min_box_fraction: float) -> SearchedConfig:
+    """The layer's geometry from a robot description (range, field of view, heading)."""
+    return SearchedConfig(min_box_fraction=min_box_fraction, max_range=robot.sensor.depth_max,
+                          hfov=robot.sensor.hfov, camera_yaw=robot.camera.yaw)
 
 
 def recognition_range(size: float, width: int, height: int, config: SearchedConfig) -> float:

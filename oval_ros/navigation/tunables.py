@@ -17,6 +17,7 @@ from oval_ros.navigation.agent import AgentConfig, FrontierPolicy
 from oval_ros.navigation.goal_runner import RunnerConfig
 from oval_ros.navigation.verification import VerificationConfig
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
+from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
 
 
 class Tunable(NamedTuple):
@@ -63,6 +64,13 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
     ("verify_look_down", True, "an entry in none of the 12 views is looked at again with "
      "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",
      None, None),
+    ("verify_at_candidate", True, "phi counts only goal boxes over the candidate's column "
+     "(false: anywhere in the 360-degree views)", None, None),
+    ("reapproach_attempts", 1, "an inconclusive verification (the entry in none of the "
+     "views, or weak evidence over it) is repeated from another side this often", 0, 5),
+    ("search_unsearched", True, "with no frontier and no candidate left, look around from "
+     "viewpoints over explored space not yet seen closely enough for the goal's size, "
+     "before walking at random", None, None),
 ))
 RUNNER = frozenset({"sync_timeout", "step_timeout", "query_retry", "action_retry"})
 AGENT = frozenset(t.name for t in TUNABLE) - RUNNER
@@ -79,8 +87,10 @@ def runner_config(values: Mapping[str, Any]) -> RunnerConfig:
 
 
 def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
-                 endpoint: VisionEndpointConfig) -> AgentConfig:
-    """Algorithm 1's configuration from parameter values (ValueError when one is invalid)."""
+                 endpoint: VisionEndpointConfig, robot: RobotDescription = DEFAULT_ROBOT
+                 ) -> AgentConfig:
+    """Algorithm 1's configuration from parameter values (ValueError when one is invalid);
+    verification projects candidates with ``robot``'s camera."""
     v = values
     scoring = ScoringConfig(
         a_d=v["a_d"], a_s=v["a_s"], a_f=v["a_f"], sigma_d=v["sigma_d"], sigma_s=v["sigma_s"],
@@ -91,9 +101,11 @@ def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
         max_steps=v["max_steps"], look_around_turns=v["look_around_turns"],
         goal_radius=v["goal_radius"], target_step_cap=v["target_step_cap"],
         frontier_policy=FrontierPolicy(v["frontier_policy"]), scoring=scoring,
-        use_verification=v["use_verification"],
+        use_verification=v["use_verification"], search_unsearched=v["search_unsearched"],
+        reapproach_attempts=v["reapproach_attempts"],
         verification=VerificationConfig(
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
             look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,
-            endpoint=endpoint))
+            endpoint=endpoint, phi_at_candidate=v["verify_at_candidate"],
+            hfov=robot.sensor.hfov, camera_yaw=robot.camera.yaw))
 

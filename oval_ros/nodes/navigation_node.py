@@ -51,6 +51,7 @@ from oval_ros.navigation import tunables
 from oval_ros.navigation.acceptance import ACCEPTED, RunningGoal
 from oval_ros.navigation.goal_report import GoalReport, report_of
 from oval_ros.navigation.navigator import CallbackReporter, Navigator, NavigatorSetup
+from oval_ros.navigation.searched import SearchedConfig, searched_config
 from oval_ros.navigation.vision_endpoint import VisionEndpointConfig
 from oval_ros.node_kit import runtime_params as rp
 from oval_ros.node_kit.common import DropCounter, guard_callback, guard_service, run_node
@@ -165,12 +166,17 @@ class NavigationNode(Node):
             params.declare(*t, rp.AT_ONCE if t.name in tunables.RUNNER else tunables.NEXT_GOAL)
         runner = params.bind(tunables.RUNNER, tunables.runner_config, self._set_runner_config)
         agent = params.bind(tunables.AGENT,
-                            lambda v: tunables.agent_config(v, use_vision, vision),
+                            lambda v: tunables.agent_config(v, use_vision, vision, robot),
                             partial(self._set_nav, "agent_config"))
         map_config = ObstacleMapConfig(resolution=resolution, robot_radius=robot.radius + margin)
         evidence = EvidenceConfig(rejection_factor=shared.rejection_factor)
+        box = fixed("min_box_fraction", SearchedConfig.min_box_fraction, "the smallest box, "
+                    "as a fraction of the image, that the detector names reliably: sets how "
+                    "close a place must have been seen to count as searched for a goal's size",
+                    "the searched-area layer is made at start with it", 1e-5, 0.5)
         setup = NavigatorSetup(robot, map_config, shared.query(), evidence, seed, action_service,
-                               round(max_future * 1e9), round(sync_slop * 1e9))
+                               round(max_future * 1e9), round(sync_slop * 1e9),
+                               searched_config(robot, box))
         logger = self.get_logger()
         reporter = CallbackReporter(logger.info, logger.warn, self.drops.drop)
         return Navigator(setup, reporter, self._request_rejection, labels, runner, agent)
