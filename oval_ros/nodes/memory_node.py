@@ -263,11 +263,11 @@ class MemoryNode(Node):
 
     def _synonym_layers(self) -> list[SynonymLayer]:
         layers: list[SynonymLayer] = []
-        use_wordnet = fixed(self, "use_wordnet", True, "add WordNet synonyms when the "
-                            "lexicon does not know a goal (needs nltk + Debian "
-                            "wordnet-base)", SYNONYMS)
-        wn_dir = fixed(self, "wordnet_dir", "", "prepared WordNet directory ('' = "
-                       "$NLTK_DATA/corpora/wordnet)", SYNONYMS)
+        use_wordnet = fixed(self, "use_wordnet", True, "WordNet (3.0 nouns, packaged) "
+                            "identifies a goal the lexicon does not know, through its "
+                            "lemmas and hypernyms", SYNONYMS)
+        wn_dir = fixed(self, "wordnet_dir", "", "WordNet data file ('' = the packaged "
+                       "oval_ros/data/wordnet_nouns.json.gz)", SYNONYMS)
         if use_wordnet:
             layers.append(WordNetLayer(Path(wn_dir) if wn_dir else None))
         base_url = fixed(self, "llm_base_url", "", "OpenAI-compatible endpoint for synonyms "
