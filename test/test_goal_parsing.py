@@ -49,6 +49,18 @@ def test_head_is_the_longest_known_tail_and_the_rest_are_modifiers() -> None:
     assert parsed("garden gnome") == ("gnome", ("garden",))  # unknown: the last word
 
 
+def test_prepositional_phrases_keep_the_container_as_head() -> None:
+    assert parsed("lamp on the desk") == ("lamp", ("desk",))  # not the desk
+    assert parsed("the sofa with green cushions") == ("sofa", ("green", "cushion"))
+    assert parsed("a heap of pillows") == ("pillow", ())  # a quantity names its contents
+    assert parsed("case for books") == ("book case", ())  # the compound is a term
+    assert parsed("a bowl full of fruit") == ("bowl", ("fruit",))
+    assert parsed("chest of drawers") == ("chest of drawer", ())  # a term spanning "of"
+    assert parsed("the kettle") == ("kettle", ())  # no preposition: rule 5 alone
+    assert parsed("of") == ("of", ())  # a lone word is its own head
+    assert parsed("built-in oven") == ("oven", ("builtin",))  # a modifier, not a phrase
+
+
 def test_nothing_left_gives_no_head() -> None:
     assert parsed("please find the") == ("", ())
     assert parsed("   ") == ("", ())
