@@ -2,11 +2,15 @@
 with every entry it had published (commit, then publish).
 
 Frames stream in without waiting: pairs of cups side by side (two new entries), then a box
-over both (a merge that absorbs one: a removal). The probe keeps the node's publications as
-a subscriber does (:class:`~oval_ros.memory.feed.MemoryFeed`) and kills the node from the
-callback of the change that brings its copy to KILL_AT entries, while frames are still in
-flight. Restarted on the same database, the node's first snapshot must hold every id of
-that copy (it may hold more: frames integrated after the last publication seen).
+over both (a merge that absorbs one: a removal), each pair 10 m from the others. The probe
+keeps the node's publications as a subscriber does (:class:`~oval_ros.memory.feed.MemoryFeed`)
+and kills the node from the callback of the merge that brings its copy to KILL_AT entries,
+while frames are still in flight. Restarted on the same database, the node's first snapshot
+must hold every id of that copy. It may hold more (frames integrated after the last
+publication seen); it can lose none legitimately, because a frame in flight only adds a
+pair far from every entry of the copy or merges that new pair (killed from the callback of
+a pair's new entries instead, a merge committed before the signal landed rightly removes
+one of them from the file: what the SIGKILLed memory of the issue showed).
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ from oval_ros.ros_convert import (
 INTR = CameraIntrinsics.from_hfov(160, 120, math.radians(79.0))
 APART = [(40, 40, 20, 20), (62, 40, 20, 20)]  # two boxes: two entries
 SPANNING = [(40, 40, 42, 20)]  # one box over both, a frame later: merged, one absorbed
-KILL_AT = 7  # entries in the probe's copy when the node is killed
+KILL_AT = 4  # entries in the probe's copy when a merge's publication kills the node
 
 
 def frame_messages(k: int) -> list[tuple[str, object]]:
@@ -89,7 +93,7 @@ def test_sigkill_right_after_a_publication_loses_no_published_entry(
         if killed:
             return
         feed.offer(update)
-        if len(feed.entries) >= KILL_AT:
+        if len(feed.entries) >= KILL_AT and update.removed:
             proc.send_signal(signal.SIGKILL)  # at once, in the publication's callback
             killed.append(set(feed.entries))
 
