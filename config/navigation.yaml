@@ -48,6 +48,6 @@
     verify_threshold: 0.4         # STOP iff S >= this ...
     verify_min_phi: 0.2           # ... and phi >= this (0 = the paper's rule: S alone)
     verify_look_down: true        # an entry in none of the views: look again tilted down
-    verify_at_candidate: true     # phi counts only goal boxes over the candidate's column
-    reapproach_attempts: 1        # an inconclusive verification: again from another side
+    verify_at_candidate: false    # true: phi counts only goal boxes over the candidate
+    reapproach_attempts: 0        # an inconclusive verification: again from another side
     search_unsearched: true       # nothing left: search where the goal could not be seen yet

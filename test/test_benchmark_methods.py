@@ -59,11 +59,11 @@ def test_overrides_set_nested_fields() -> None:
     assert paper.mode is AssociationMode.PAPER
     assert BASE.system.memory.association.mode is AssociationMode.INSTANCE
     agent = BASE.system.agent
-    assert agent.search_unsearched and agent.verification.phi_at_candidate
-    assert agent.reapproach_attempts == 1
+    assert agent.search_unsearched and not agent.verification.phi_at_candidate
+    assert agent.reapproach_attempts == 0  # both measured, neither paid: off by default
     assert not method_config("no-searched-area", BASE).system.agent.search_unsearched
-    assert not method_config("phi-anywhere", BASE).system.agent.verification.phi_at_candidate
-    assert method_config("no-reapproach", BASE).system.agent.reapproach_attempts == 0
+    assert method_config("phi-at-candidate", BASE).system.agent.verification.phi_at_candidate
+    assert method_config("reapproach", BASE).system.agent.reapproach_attempts == 1
     with pytest.raises(ValueError, match="no field"):
         set_path(MethodConfig(), "system.agent.no_such_switch", 1)
     with pytest.raises(ValueError, match="unknown method"):

@@ -161,11 +161,10 @@ def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_before_rejection
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {}, view)
     assert _verification_steps(actions)[:18] == [Action.TURN_LEFT] * 12 + TILTED_LOOK
-    # Unseen, level and tilted down: looked at again from the other side first.
-    assert len(agent.verifications) == 2 and actions.count(Action.LOOK_DOWN) == 2
+    assert len(agent.verifications) == 1
     check = agent.verifications[0]
     assert not check.passed and not check.seen and "none of the views" in describe(check)
-    # Unseen from both sides (a phantom): rejected as any failed entry.
+    # Unseen level and tilted down (a phantom): rejected as any failed entry.
     assert view.rejected == [(3, ["cup"])] and (3, "cup") in lifelong.tried_candidates
     assert run.outcome is not None and run.outcome.candidates_tried == 1
 
@@ -179,9 +178,16 @@ def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
                     {"see_tilted": seen, "observed_tilted": [3]}, view)
     assert _verification_steps(actions) == [Action.TURN_LEFT] * 12 + TILTED_LOOK + [Action.STOP]
     check = agent.verifications[0]
-    # The scripted box is at the image centre in all three tilted views: only the view
-    # facing the cup has it over the cup's column, the ±30° ones count nothing.
-    assert check.passed and check.phi == pytest.approx(0.9)
+    assert check.passed and check.phi > 0.9  # the three tilted views
+    # Counting only boxes over the candidate, the scripted box (at the image centre in all
+    # three tilted views) counts in the view facing the cup alone.
+    view = ScriptedView(free_room(), [LOW_CUP])
+    config = AgentConfig(max_steps=120, verification=VerificationConfig(phi_at_candidate=True))
+    agent = OvalAgent(config, view, LifelongState(), seed=0)
+    drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+          {"see_tilted": seen, "observed_tilted": [3]}, view)
+    assert agent.verifications[0].passed
+    assert agent.verifications[0].phi == pytest.approx(0.9)
 
 
 @pytest.mark.parametrize("how", ["camera cannot tilt", "look_down off"])
@@ -194,8 +200,7 @@ def test_without_a_tilting_camera_the_unseen_entry_is_rejected_level(how: str) -
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
                     {"tilts": False}, view)
     assert Action.LOOK_UP not in actions
-    # Tried once per side (two sides: the entry was in none of the views), no tilt.
-    assert actions.count(Action.LOOK_DOWN) == (2 if look_down else 0)
+    assert actions.count(Action.LOOK_DOWN) == (1 if look_down else 0)  # tried once, no tilt
     assert not agent.verifications[0].seen and view.rejected == [(3, ["cup"])]
 
 
@@ -267,7 +272,8 @@ def test_an_inconclusive_check_is_repeated_from_another_side_a_clear_one_is_fina
 
 def test_a_seen_entry_with_no_goal_box_over_it_is_rejected_at_once() -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
-    agent = OvalAgent(AgentConfig(max_steps=200), view, LifelongState(), seed=0)
+    agent = OvalAgent(AgentConfig(max_steps=200, reapproach_attempts=1), view, LifelongState(),
+                      seed=0)
     drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
           {"observed": [3]}, view)
     assert len(agent.verifications) == 1 and agent.verifications[0].seen

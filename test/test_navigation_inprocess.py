@@ -59,9 +59,7 @@ def test_object_in_another_room_is_found_through_a_frontier() -> None:
 
 
 def test_fake_entry_fails_verification_and_loses_its_goal_evidence() -> None:
-    # Budget for two verifications: the phantom is in none of the views, so it is looked at
-    # again from another side before it is rejected.
-    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=120))
+    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=60))
     with InProcessSystem(WORLD, cfg, seed=3) as system:
         system.lifelong.begin_goal("g")
         # A toilet "seen" 1.2 m ahead, off-centre: there is no toilet in this flat.

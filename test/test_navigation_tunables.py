@@ -54,11 +54,11 @@ def test_the_search_switches_and_the_robots_camera_reach_the_agent() -> None:
     assert agent_config(DEFAULTS, False, VisionEndpointConfig()) == AgentConfig()
     narrow = dataclasses.replace(DEFAULT_ROBOT, sensor=dataclasses.replace(
         DEFAULT_ROBOT.sensor, hfov=math.radians(60.0)))
-    values = {**DEFAULTS, "search_unsearched": False, "reapproach_attempts": 0,
-              "verify_at_candidate": False}
+    values = {**DEFAULTS, "search_unsearched": False, "reapproach_attempts": 2,
+              "verify_at_candidate": True}
     config = agent_config(values, False, ENDPOINT, narrow)
-    assert not config.search_unsearched and config.reapproach_attempts == 0
-    assert not config.verification.phi_at_candidate
+    assert not config.search_unsearched and config.reapproach_attempts == 2
+    assert config.verification.phi_at_candidate
     assert config.verification.hfov == pytest.approx(math.radians(60.0))
 
 

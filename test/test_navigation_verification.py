@@ -112,6 +112,7 @@ def test_endpoint_requested_without_one_falls_back_with_a_note() -> None:
 
 
 def test_only_boxes_over_the_candidate_count_when_its_position_is_known() -> None:
+    at = VerificationConfig(phi_at_candidate=True)
     cup = (2.0, 0.0)  # straight ahead of a base at the origin heading +x
     ahead = View((Detection("cup", 0.9, (40, 40, 60, 60)),), 100, 100, (0.0, 0.0, 0.0))
     assert candidate_column(ahead, cup, CFG.hfov, 0.0) == pytest.approx(49.5)
@@ -123,10 +124,9 @@ def test_only_boxes_over_the_candidate_count_when_its_position_is_known() -> Non
     # The same cup box, in a view turned away from the candidate: the cup seen there (the
     # next room) is not evidence for this candidate.
     away = View(ahead.detections, 100, 100, (0.0, 0.0, math.pi / 2))
-    assert verify([ahead], "cup", [], 0.2, CFG, at=cup).phi == pytest.approx(0.9)
-    assert verify([away], "cup", [], 0.2, CFG, at=cup).phi == 0.0
-    assert not verify([away], "cup", [], 0.2, CFG, at=cup).passed
-    # Off, or without a position: every goal box counts (the earlier rule).
-    anywhere = VerificationConfig(phi_at_candidate=False)
-    assert verify([away], "cup", [], 0.2, anywhere, at=cup).phi == pytest.approx(0.9)
-    assert verify([away], "cup", [], 0.2, CFG).phi == pytest.approx(0.9)
+    assert verify([ahead], "cup", [], 0.2, at, at=cup).phi == pytest.approx(0.9)
+    assert verify([away], "cup", [], 0.2, at, at=cup).phi == 0.0
+    assert not verify([away], "cup", [], 0.2, at, at=cup).passed
+    # Off (the default), or without a position: every goal box counts (the paper's rule).
+    assert verify([away], "cup", [], 0.2, CFG, at=cup).phi == pytest.approx(0.9)
+    assert verify([away], "cup", [], 0.2, at).phi == pytest.approx(0.9)

@@ -90,11 +90,11 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("no-searched-area", "random walk once no frontier and no candidate is left", {
         "system.agent.search_unsearched": False,
     }),
-    Method("phi-anywhere", "verification counts goal boxes anywhere in the 360 deg", {
-        "system.agent.verification.phi_at_candidate": False,
+    Method("phi-at-candidate", "verification counts only goal boxes over the candidate", {
+        "system.agent.verification.phi_at_candidate": True,
     }),
-    Method("no-reapproach", "an inconclusive verification is final", {
-        "system.agent.reapproach_attempts": 0,
+    Method("reapproach", "an inconclusive verification is repeated from another side", {
+        "system.agent.reapproach_attempts": 1,
     }),
 )}
 

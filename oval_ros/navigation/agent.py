@@ -97,7 +97,8 @@ class AgentConfig:
     ``reapproach_attempts``: how often a candidate whose verification was inconclusive (in
     none of the views, or weak goal evidence over it) is verified again from another side
     (a stand-off at least ``reapproach_angle`` round the candidate from the robot) before it
-    is rejected.
+    is rejected; 0 by default: it never fired in the 100 episodes of the development seed
+    (the runs with and without it were identical).
     """
 
     max_steps: int = 500
@@ -115,7 +116,7 @@ class AgentConfig:
     random_walk_forward: int = 8
     search_unsearched: bool = True
     viewpoints: ViewpointConfig = field(default_factory=ViewpointConfig)
-    reapproach_attempts: int = 1
+    reapproach_attempts: int = 0
     reapproach_angle: float = math.radians(135.0)
 
 

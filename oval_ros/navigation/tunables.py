@@ -64,9 +64,9 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
     ("verify_look_down", True, "an entry in none of the 12 views is looked at again with "
      "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",
      None, None),
-    ("verify_at_candidate", True, "phi counts only goal boxes over the candidate's column "
+    ("verify_at_candidate", False, "phi counts only goal boxes over the candidate's column "
      "(false: anywhere in the 360-degree views)", None, None),
-    ("reapproach_attempts", 1, "an inconclusive verification (the entry in none of the "
+    ("reapproach_attempts", 0, "an inconclusive verification (the entry in none of the "
      "views, or weak evidence over it) is repeated from another side this often", 0, 5),
     ("search_unsearched", True, "with no frontier and no candidate left, look around from "
      "viewpoints over explored space not yet seen closely enough for the goal's size, "

@@ -12,7 +12,10 @@ so one large confident box gives φ ≈ its score, a small or far box counts in 
 its area, and repeated sightings add up. Labels and terms are normalised like memory
 labels and matched with the memory's word-boundary KMP ("cup" ≠ "cupboard").
 
-With ``phi_at_candidate`` (ours; on by default) only boxes over the candidate count: a box
+With ``phi_at_candidate`` (ours; off by default: on the development seed it cost 4.1 SPL
+points [0.1, 8.3] and no SR, and it lost the default mission's remote control, whose
+strongest boxes were of a second remote 1.6 m behind the candidate) only boxes over the
+candidate count: a box
 whose horizontal span, widened by ``candidate_margin`` · W, holds the column the
 candidate's position projects to in that view (pinhole camera of field of view ``hfov``; a
 view that does not face the candidate adds nothing). Without it a goal seen anywhere in
@@ -74,7 +77,7 @@ class VerificationConfig:
     look_down: bool = True
     use_vision_endpoint: bool = False
     endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
-    phi_at_candidate: bool = True
+    phi_at_candidate: bool = False
     candidate_margin: float = 0.08
     hfov: float = DEFAULT_ROBOT.sensor.hfov
     camera_yaw: float = DEFAULT_ROBOT.camera.yaw
