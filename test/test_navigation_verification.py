@@ -127,6 +127,9 @@ def test_only_boxes_over_the_candidate_count_when_its_position_is_known() -> Non
     assert verify([ahead], "cup", [], 0.2, at, at=cup).phi == pytest.approx(0.9)
     assert verify([away], "cup", [], 0.2, at, at=cup).phi == 0.0
     assert not verify([away], "cup", [], 0.2, at, at=cup).passed
-    # Off (the default), or without a position: every goal box counts (the paper's rule).
+    # Off (the default), or without a position: every goal box counts (the paper's rule),
+    # unless the entry was in none of the views: then boxes elsewhere are another object's.
     assert verify([away], "cup", [], 0.2, CFG, at=cup).phi == pytest.approx(0.9)
+    assert verify([away], "cup", [], 0.2, CFG, at=cup, seen=False).phi == 0.0
+    assert verify([ahead], "cup", [], 0.2, CFG, at=cup, seen=False).phi == pytest.approx(0.9)
     assert verify([away], "cup", [], 0.2, at).phi == pytest.approx(0.9)

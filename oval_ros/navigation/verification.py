@@ -215,7 +215,10 @@ def verify(
             if phi is not None:
                 source = "endpoint"
     if phi is None:
-        over = over_point(at, config) if config.phi_at_candidate and at is not None else None
+        # An entry that gained no observation in the views was in none of them: goal boxes
+        # elsewhere are another object's, never evidence for this one.
+        strict = config.phi_at_candidate or not seen
+        over = over_point(at, config) if strict and at is not None else None
         phi = detection_evidence(views, terms, config.area_ref_fraction, over)
     score = verification_score(phi, confidence, config.omega)
     return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note,
