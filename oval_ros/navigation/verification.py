@@ -17,10 +17,10 @@ points [0.1, 8.3] and no SR, and it lost the default mission's remote control, w
 strongest boxes were of a second remote 1.6 m behind the candidate) only boxes over the
 candidate count: a box whose horizontal span, widened by ``candidate_margin`` · W, holds
 the column the candidate's position projects to in that view (pinhole camera of field of
-view ``hfov``; a view that does not face the candidate adds nothing). Without it a goal seen anywhere in
-the 360° (through a doorway, in the next room) lets a wrong candidate pass, and the STOP
-lands metres from the goal; with it that sighting only goes to the memory, which turns it
-into a candidate of its own. For an entry that gained no observation in the views it
+view ``hfov``; a view that does not face the candidate adds nothing). Without it a goal
+seen anywhere in the 360° (through a doorway, in the next room) lets a wrong candidate
+pass, and the STOP lands metres from the goal; with it that sighting only goes to the
+memory, which turns it into a candidate of its own. For an entry that gained no observation in the views it
 applies whatever the switch: that entry was in none of them, so the goal boxes there are
 another object's.
 
