@@ -20,9 +20,9 @@ the column the candidate's position projects to in that view (pinhole camera of 
 view ``hfov``; a view that does not face the candidate adds nothing). Without it a goal
 seen anywhere in the 360° (through a doorway, in the next room) lets a wrong candidate
 pass, and the STOP lands metres from the goal; with it that sighting only goes to the
-memory, which turns it into a candidate of its own. For an entry that gained no observation in the views it
-applies whatever the switch: that entry was in none of them, so the goal boxes there are
-another object's.
+memory, which turns it into a candidate of its own. For an entry that gained no
+observation in the views it applies whatever the switch: that entry was in none of them,
+so the goal boxes there are another object's.
 
 The decision is S = ω·φ + (1 − ω)·C_i ≥ threshold and φ ≥ min_phi. Default threshold
 0.4, our choice (the paper prints none and says its job is to filter out exceptionally low
