@@ -1,0 +1,289 @@
+"""Regulated pure pursuit on the noisy, latent base model (no ROS)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from oval_ros.base import Box, CorridorConfig, DiffDriveConfig, DiffDriveModel, render_depth
+from oval_ros.base.clearance import forward_clearance
+from oval_ros.base.controller import Pose2D
+from oval_ros.base.path_follower import FollowCommand, FollowerConfig, FollowState, PathFollower
+from oval_ros.robot import DEFAULT_ROBOT
+
+CFG = FollowerConfig()
+PERIOD = 0.05  # s: the node's default control rate, 20 Hz
+LATENT = DiffDriveConfig(latency_ticks=3, time_constant=0.12, velocity_noise=0.05,
+                         scale_error_std=0.05, curvature_std=0.2)
+INTR = DEFAULT_ROBOT.sensor.intrinsics()
+CORRIDOR = replace(CorridorConfig(), stride=4)
+L_PATH = np.array([[0.0, 0.0], [1.5, 0.0], [1.5, 1.5]])
+ARC = np.array([[math.sin(a), 1.0 - math.cos(a)] for a in np.linspace(0.0, math.pi, 40)])
+
+
+@dataclass
+class Run:
+    commands: list[FollowCommand] = field(default_factory=list)
+    poses: list[Pose2D] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+
+    @property
+    def final(self) -> FollowCommand:
+        return self.commands[-1]
+
+
+def drive(
+    follower: PathFollower,
+    model: DiffDriveModel,
+    now: float = 0.0,
+    horizon: float = 40.0,
+    clearance: Callable[[Pose2D], float] | None = None,
+    until: Callable[[Run], bool] | None = None,
+    run: Run | None = None,
+) -> Run:
+    """Update at the control rate until the goal ends (or ``until`` holds)."""
+    run = run or Run()
+    end = now + horizon
+    while now < end:
+        gap = clearance(model.pose) if clearance else math.inf
+        command = follower.update(model.pose, gap, now)
+        run.commands.append(command)
+        run.poses.append(model.pose)
+        run.times.append(now)
+        if command.state.terminal or (until is not None and until(run)):
+            break
+        model.step(command.vx, command.wz, PERIOD)
+        now += PERIOD
+    return run
+
+
+def cross_track(path: NDArray[np.float64], pose: Pose2D) -> float:
+    """Distance from the pose to the polyline."""
+    p = np.array([pose.x, pose.y])
+    best = math.inf
+    for a, b in itertools.pairwise(path):
+        t = min(max(float(np.dot(p - a, b - a) / np.dot(b - a, b - a)), 0.0), 1.0)
+        best = min(best, float(np.linalg.norm(a + t * (b - a) - p)))
+    return best
+
+
+def assert_within_limits(run: Run, cfg: FollowerConfig = CFG) -> None:
+    """Every command within the speed limits, every change within accel * dt."""
+    tol = 1e-9
+    previous = FollowCommand(0.0, 0.0, FollowState.IDLE)
+    for command in run.commands:
+        assert abs(command.vx) <= cfg.max_linear_speed + tol, command
+        assert abs(command.wz) <= cfg.max_angular_speed + tol, command
+        assert abs(command.vx - previous.vx) <= cfg.linear_accel * PERIOD + tol, command
+        assert abs(command.wz - previous.wz) <= cfg.angular_accel * PERIOD + tol, command
+        previous = command
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize(("name", "path"), [("L", L_PATH), ("arc", ARC)])
+def test_tracks_the_path_and_ends_within_goal_tolerance(
+    name: str, path: NDArray[np.float64], seed: int
+) -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=seed)
+    follower.start(path, 0.0, 0.0)
+    run = drive(follower, model)
+    assert run.final.state is FollowState.ARRIVED, run.final
+    assert (run.final.vx, run.final.wz) == (0.0, 0.0)
+    worst = max(cross_track(path, p) for p in run.poses)
+    assert worst < 0.1, (name, worst)
+    end = model.pose
+    assert math.hypot(end.x - path[-1, 0], end.y - path[-1, 1]) <= CFG.goal_tolerance
+    assert max(abs(c.vx) for c in run.commands) == pytest.approx(CFG.max_linear_speed)
+    assert follower.distance_travelled > 0.9 * float(
+        np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    assert_within_limits(run)
+
+
+def test_never_exceeds_the_limits_of_a_quick_robot() -> None:
+    """Limits other than the defaults are obeyed too (a start behind the robot: it turns
+    in place first)."""
+    cfg = FollowerConfig(max_linear_speed=0.8, max_angular_speed=3.0, linear_accel=4.0,
+                         angular_accel=15.0)
+    follower = PathFollower(cfg)
+    model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, math.pi), seed=3)
+    follower.start(L_PATH, 0.0, 0.0)
+    run = drive(follower, model)
+    assert run.final.state is FollowState.ARRIVED, run.final
+    assert any(abs(c.vx) < 1e-9 and abs(c.wz) > 1.0 for c in run.commands[:20])
+    assert_within_limits(run, cfg)
+
+
+def test_decelerates_and_stops_before_a_box() -> None:
+    """A wall 2 m ahead across a 4 m path, seen through the depth camera: the base slows,
+    stops short of it without touching, and ends BLOCKED."""
+    wall_x = 2.0
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=1)
+
+    def sensed(pose: Pose2D) -> float:
+        # The wall in the base frame; the heading stays within a few degrees of 0, and
+        # the wall is wide, so the box stays axis-aligned enough.
+        box = Box((wall_x - pose.x, -2.0 - pose.y, 0.0), (wall_x + 0.2 - pose.x,
+                                                          2.0 - pose.y, 1.2))
+        depth = render_depth(INTR, DEFAULT_ROBOT.camera.height, 0.0, [box])
+        return forward_clearance(depth, INTR, CORRIDOR)
+
+    follower.start(np.array([[0.0, 0.0], [4.0, 0.0]]), 0.0, 0.0)
+    run = drive(follower, model, clearance=sensed)
+    assert run.final.state is FollowState.BLOCKED, run.final
+    assert "obstacle" in run.final.message
+    assert (run.final.vx, run.final.wz) == (0.0, 0.0)
+    for _ in range(40):  # latent commands and lag play out
+        model.step(0.0, 0.0, PERIOD)
+    gap = wall_x - model.pose.x - DEFAULT_ROBOT.radius
+    assert 0.15 < gap < CFG.safety_distance + 0.05, gap
+    speeds = [c.vx for c in run.commands]
+    top = int(np.argmax(speeds))
+    assert speeds[top] == pytest.approx(CFG.max_linear_speed)
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(speeds[top:]))
+    assert_within_limits(run)
+
+
+def test_preemption_keeps_moving_and_ends_at_the_new_path() -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=2)
+    follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
+    first = drive(follower, model, until=lambda r: r.poses[-1].x > 1.0)
+    assert first.final.state is FollowState.FOLLOWING
+    moving = first.final.vx
+    assert moving > 0.2
+    now = first.times[-1]
+    model.step(first.final.vx, first.final.wz, PERIOD)
+    new = np.array([[model.pose.x, model.pose.y], [2.0, 0.3], [2.5, 1.0]])
+    follower.start(new, 0.0, now + PERIOD)
+    second = drive(follower, model, now=now + PERIOD)
+    assert second.final.state is FollowState.ARRIVED, second.final
+    # The speed carried over (it only slows for the new path's curvature): no stop.
+    assert second.commands[0].vx >= moving - CFG.linear_accel * PERIOD - 1e-9
+    assert min(c.vx for c in second.commands[:20]) > 0.1
+    end = model.pose
+    assert math.hypot(end.x - 2.5, end.y - 1.0) <= CFG.goal_tolerance
+    assert_within_limits(Run(first.commands + second.commands))
+
+
+@pytest.mark.parametrize("spin", [2.0 * math.pi, -math.pi / 2.0])
+def test_spin_in_place_turns_the_angle(spin: float) -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, Pose2D(0.5, -0.5, 3.0), seed=4)
+    follower.start(np.zeros((0, 2)), spin, 0.0)
+    assert follower.state is FollowState.SPINNING
+    run = drive(follower, model)
+    assert run.final.state is FollowState.ARRIVED, run.final
+    assert follower.spun == pytest.approx(spin, abs=CFG.yaw_tolerance)
+    for _ in range(40):
+        model.step(0.0, 0.0, PERIOD)
+    turned = follower.spun + math.remainder(model.pose.yaw - run.poses[-1].yaw, 2 * math.pi)
+    assert turned == pytest.approx(spin, abs=2.0 * CFG.yaw_tolerance)
+    assert math.hypot(model.pose.x - 0.5, model.pose.y + 0.5) < 0.05
+    assert_within_limits(run)
+
+
+def test_path_then_spin_turns_after_the_end() -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, seed=6)
+    follower.start(np.array([[0.0, 0.0], [1.0, 0.0]]), math.pi, 0.0)
+    run = drive(follower, model)
+    assert run.final.state is FollowState.ARRIVED, run.final
+    assert FollowState.SPINNING in {c.state for c in run.commands}
+    assert follower.spun == pytest.approx(math.pi, abs=CFG.yaw_tolerance)
+    assert_within_limits(run)
+
+
+def test_cancel_gives_zero_at_once() -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, seed=0)
+    follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
+    run = drive(follower, model, until=lambda r: r.commands[-1].vx > 0.2)
+    command = follower.cancel()
+    assert command == FollowCommand(0.0, 0.0, FollowState.CANCELED, "canceled")
+    after = follower.update(model.pose, math.inf, run.times[-1] + PERIOD)
+    assert (after.vx, after.wz, after.state) == (0.0, 0.0, FollowState.CANCELED)
+
+
+def test_timeout_and_stall_end_with_zero() -> None:
+    follower = PathFollower(FollowerConfig(goal_timeout=1.0))
+    follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
+    run = drive(follower, DiffDriveModel(LATENT, seed=0))
+    assert run.final.state is FollowState.TIMEOUT and (run.final.vx, run.final.wz) == (0, 0)
+    assert run.times[-1] == pytest.approx(1.0 + PERIOD, abs=PERIOD)
+
+    class Stuck(DiffDriveModel):
+        def step(self, vx: float, wz: float, dt: float) -> Pose2D:
+            return self.pose
+
+    follower = PathFollower()
+    follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
+    run = drive(follower, Stuck(LATENT))
+    assert run.final.state is FollowState.BLOCKED and "no progress" in run.final.message
+    assert (run.final.vx, run.final.wz) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("bad", [math.nan, -math.inf])
+def test_unknown_clearance_stops_forward_motion(bad: float) -> None:
+    """NaN or -inf clearance counts as no clearance: the base does not drive forward and
+    ends BLOCKED after blocked_time."""
+    follower = PathFollower()
+    follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
+    run = drive(follower, DiffDriveModel(LATENT, seed=0), clearance=lambda _: bad)
+    assert all(c.vx == 0.0 for c in run.commands)
+    assert run.final.state is FollowState.BLOCKED
+    assert follower.clearance == 0.0
+
+
+@pytest.mark.parametrize("bad", [Pose2D(math.nan, 0.0, 0.0), Pose2D(0.0, math.inf, 0.0),
+                                 Pose2D(0.0, 0.0, math.nan)])
+def test_non_finite_pose_is_refused(bad: Pose2D) -> None:
+    follower = PathFollower()
+    follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
+    with pytest.raises(ValueError, match="non-finite pose"):
+        follower.update(bad, math.inf, 0.05)
+
+
+@pytest.mark.parametrize("points", [np.zeros((3, 3)), np.array([[0.0, math.nan]]),
+                                    np.zeros(4)])
+def test_malformed_paths_are_refused_and_leave_the_goal_running(
+    points: NDArray[np.float64]
+) -> None:
+    follower = PathFollower()
+    follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
+    with pytest.raises(ValueError):
+        follower.start(points, 0.0, 0.1)
+    assert follower.state is FollowState.FOLLOWING
+    with pytest.raises(ValueError):
+        follower.start(np.zeros((0, 2)), math.inf, 0.1)
+
+
+def test_an_empty_path_without_spin_arrives_at_once() -> None:
+    follower = PathFollower()
+    follower.start(np.zeros((0, 2)), 0.0, 0.0)
+    command = follower.update(Pose2D(0.0, 0.0, 0.0), math.inf, 0.0)
+    assert command.state is FollowState.ARRIVED and (command.vx, command.wz) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(("name", "value"), [("lookahead_time", 0.0),
+                                             ("max_linear_speed", math.nan),
+                                             ("goal_timeout", -1.0),
+                                             ("min_lookahead", 2.0),
+                                             ("rotate_threshold", 4.0)])
+def test_config_validation(name: str, value: float) -> None:
+    with pytest.raises(ValueError):
+        FollowerConfig(**{name: value})
+
+
+def test_limits_default_to_the_robot_description() -> None:
+    limits = DEFAULT_ROBOT.limits
+    assert (CFG.max_linear_speed, CFG.max_angular_speed, CFG.linear_accel,
+            CFG.angular_accel) == (limits.max_linear_speed, limits.max_angular_speed,
+                                   limits.linear_accel, limits.angular_accel)
