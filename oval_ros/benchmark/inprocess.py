@@ -158,6 +158,9 @@ class InProcessSystem:
         actions: list[Action] = []
         action = run.start(self._sense(collided=False))
         while action is not None:
+            if not isinstance(action, Action):
+                raise ValueError("the in-process harness executes discrete actions only; "
+                                 "the continuous mode needs a base with a path follower")
             actions.append(action)
             if action is Action.STOP:
                 break

@@ -90,15 +90,16 @@ class PathFollower:
         pts = np.vstack([np.asarray(xy)[None, :], rest]) if on_free else rest
         return segment_clear(grid, pts, self.config.planner)
 
-    def next_action(
+    def update(
         self,
         pose: tuple[float, float, float],
         grid: ObstacleMap,
         goal: tuple[float, float],
         goal_radius: float | None = None,
-    ) -> Action | None:
-        """The next action toward the goal; None when arrived or unreachable (see status)."""
-        x, y, yaw = pose
+    ) -> FollowStatus:
+        """Arrived, unreachable, or following ``path`` (planned again when the goal changed,
+        a move was blocked, or a new map blocks the rest of it) from waypoint ``index``."""
+        x, y, _ = pose
         xy = (float(x), float(y))
         key = (float(goal[0]), float(goal[1]), goal_radius)
         if self._goal != key:
@@ -107,14 +108,14 @@ class PathFollower:
         d_goal = math.hypot(goal[0] - x, goal[1] - y)
         if d_goal <= (goal_radius if goal_radius is not None else self.config.goal_tolerance):
             self.status = FollowStatus.ARRIVED
-            return None
+            return self.status
         need = self.path is None or self._force_replan
         if not need and grid.version != self._map_version:
             self._map_version = grid.version
             need = not self._path_still_clear(xy, grid)
         if need and not self._replan(xy, grid, goal, goal_radius):
             self.status = FollowStatus.UNREACHABLE
-            return None
+            return self.status
         assert self.path is not None
         pts = self.path.points
         last = pts.shape[0] - 1
@@ -123,10 +124,29 @@ class PathFollower:
         ) <= self.config.waypoint_tolerance:
             self._index += 1
         tx, ty = pts[min(self._index, last)]
-        if self._index >= last and math.hypot(tx - x, ty - y) <= self.config.goal_tolerance:
-            self.status = FollowStatus.ARRIVED
+        arrived = self._index >= last and math.hypot(tx - x, ty - y) <= self.config.goal_tolerance
+        self.status = FollowStatus.ARRIVED if arrived else FollowStatus.FOLLOWING
+        return self.status
+
+    @property
+    def index(self) -> int:
+        """The waypoint of ``path`` being steered to."""
+        return self._index
+
+    def next_action(
+        self,
+        pose: tuple[float, float, float],
+        grid: ObstacleMap,
+        goal: tuple[float, float],
+        goal_radius: float | None = None,
+    ) -> Action | None:
+        """The next action toward the goal; None when arrived or unreachable (see status)."""
+        if self.update(pose, grid, goal, goal_radius) is not FollowStatus.FOLLOWING:
             return None
-        self.status = FollowStatus.FOLLOWING
+        assert self.path is not None
+        x, y, yaw = pose
+        pts = self.path.points
+        tx, ty = pts[min(self._index, pts.shape[0] - 1)]
         err = wrap_angle(math.atan2(ty - y, tx - x) - yaw)
         if abs(err) > self.config.turn_threshold:
             return Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT

@@ -11,6 +11,15 @@ all a harness — the in-process benchmark or a ROS node's callbacks — has to 
 Every branch of the loop is a named generator used with ``yield from``; every action goes
 through ``_act``, which counts steps and ends the episode (by an internal exception) when
 the step budget is spent.
+
+Continuous mode (``AgentConfig.continuous``): the same decisions, but every motion is a
+:class:`~oval_ros.navigation.motion.Motion` (a planned path, a turn in place) that a path
+follower on the base executes while percepts keep coming (``Percept.moving``); the agent
+re-decides at each of them (a new candidate interrupts a trip, a map that blocks the path
+replans it) and yields the motion to keep or the one that replaces it. Look-arounds and
+verification's K views are one continuous turn (the views are the frames nearest each 30°
+mark); the camera is never tilted (the base's follower cannot). The budget is charged by
+:func:`~oval_ros.navigation.motion.motion_cost`; STOP stays an :class:`Action`.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
-from oval_ros.actions import Action
+from oval_ros.actions import FORWARD_STEP_M, TURN_ANGLE_RAD, Action
 from oval_ros.geometry import wrap_angle
 from oval_ros.mapping.follower import FollowerConfig, FollowStatus, PathFollower
 from oval_ros.mapping.frontiers import Frontier, frontier_positions
@@ -37,6 +46,7 @@ from oval_ros.mapping.scoring import (
     nearest_frontier,
 )
 from oval_ros.navigation.lifelong import LifelongState
+from oval_ros.navigation.motion import Motion, motion_cost
 from oval_ros.navigation.percept import (
     Candidate,
     EndReason,
@@ -61,7 +71,7 @@ from oval_ros.navigation.verification import (
 from oval_ros.navigation.vision_endpoint import VisionEndpoint
 from oval_ros.navigation.world_view import WorldView
 
-Steps = Generator[Action, Percept, None]
+Steps = Generator[Action | Motion, Percept, None]
 
 
 class FrontierPolicy(Enum):
@@ -99,6 +109,8 @@ class AgentConfig:
     (a stand-off at least ``reapproach_angle`` round the candidate from the robot) before it
     is rejected; 0 by default: it never fired in the 100 episodes of the development seed
     (the runs with and without it were identical).
+    ``continuous``: yield :class:`Motion` s for a path follower instead of discrete actions
+    (see the module docstring).
     """
 
     max_steps: int = 500
@@ -118,6 +130,7 @@ class AgentConfig:
     viewpoints: ViewpointConfig = field(default_factory=ViewpointConfig)
     reapproach_attempts: int = 0
     reapproach_angle: float = math.radians(135.0)
+    continuous: bool = False
 
 
 # The tilted look at an entry the 12 views missed, after the view facing it: a view
@@ -166,7 +179,8 @@ class OvalAgent:
 
     # --- Algorithm 1 ----------------------------------------------------------------------
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
-            preferences: Sequence[str] = ()) -> Generator[Action, Percept, EpisodeOutcome]:
+            preferences: Sequence[str] = ()) -> Generator[Action | Motion, Percept,
+                                                          EpisodeOutcome]:
         """The episode for one goal (see the module docstring for the protocol);
         ``preferences``: the goal's modifiers, which rank candidates before C."""
         self._preferences = tuple(preferences)
@@ -194,6 +208,11 @@ class OvalAgent:
         except _BudgetSpentError:
             return self._outcome(False)
 
+    @property
+    def steps(self) -> int:
+        """Steps of the budget spent so far (continuous mode: step-equivalents, rounded up)."""
+        return self._steps
+
     def progress(self) -> tuple[str, Target | None, int, int]:
         """(phase, current target, candidates tried, frontier trips) of the running episode."""
         return self.phase, self._target, self._candidates_tried, self._frontiers_tried
@@ -206,7 +225,7 @@ class OvalAgent:
     def _level_camera(self) -> Steps:
         """Tilt the camera back up where a tilted look was cut short by the last goal's
         budget (only where verification may tilt it: a fixed camera's pitch is left alone)."""
-        if not self.config.verification.look_down:
+        if not self.config.verification.look_down or self.config.continuous:
             return
         for _ in range(3):
             tilt = self._now.tilt
@@ -219,10 +238,14 @@ class OvalAgent:
     def _look_around(self) -> Steps:
         """Turn 360° in place (12 × 30°), letting mapping and memory see all around."""
         self.phase = "looking_around"
+        if self.config.continuous:
+            yield from self._spin(self.config.look_around_turns * TURN_ANGLE_RAD)
+            return
         for _ in range(self.config.look_around_turns):
             yield from self._act(Action.TURN_LEFT)
 
-    def _pursue(self, candidate: Candidate, radius: float) -> Generator[Action, Percept, bool]:
+    def _pursue(self, candidate: Candidate,
+                radius: float) -> Generator[Action | Motion, Percept, bool]:
         """Go to within ``radius`` of a candidate, face it, verify; True = STOP here. A
         candidate that cannot be reached is marked tried; at one that fails verification the
         memory is also told "this entry is not a <goal>" (its goal evidence is discounted;
@@ -319,7 +342,14 @@ class OvalAgent:
         """No candidate, no frontier: turn a random number of times, then walk straight
         until blocked or ``random_walk_forward`` steps."""
         self.phase = "random_walk"
-        for _ in range(int(self.rng.integers(0, 12))):
+        turns = int(self.rng.integers(0, 12))
+        if self.config.continuous:
+            yield from self._spin(turns * TURN_ANGLE_RAD)
+            p, reach = self._now, self.config.random_walk_forward * FORWARD_STEP_M
+            ahead = (p.x + reach * math.cos(p.yaw), p.y + reach * math.sin(p.yaw))
+            yield from self._drive(Motion((p.xy, ahead)))
+            return
+        for _ in range(turns):
             yield from self._act(Action.TURN_LEFT)
         for _ in range(self.config.random_walk_forward):
             yield from self._act(Action.MOVE_FORWARD)
@@ -404,11 +434,13 @@ class OvalAgent:
 
     # --- motion ---------------------------------------------------------------------------
     def _go_to(self, goal_xy: tuple[float, float], radius: float | None,
-               watch: set[int] | None) -> Generator[Action, Percept, GoResult]:
+               watch: set[int] | None) -> Generator[Action | Motion, Percept, GoResult]:
         """Follow a planned path to a point (or to within ``radius`` of it), replanning when
         the path is blocked on the current map or a forward move bumped into something."""
         follower = PathFollower(self.config.follower)
         self._follower = follower
+        if self.config.continuous:
+            return (yield from self._go_along(follower, goal_xy, radius, watch))
         for _ in range(self.config.target_step_cap):
             if watch is not None and any(c.id not in watch for c in self._untried_candidates()):
                 return GoResult.INTERRUPTED
@@ -424,6 +456,38 @@ class OvalAgent:
                 follower.reset()
         return GoResult.STEP_CAP
 
+    def _go_along(self, follower: PathFollower, goal_xy: tuple[float, float],
+                  radius: float | None,
+                  watch: set[int] | None) -> Generator[Action | Motion, Percept, GoResult]:
+        """Continuous ``_go_to``: the planned path goes to the base whole and is yielded
+        again at every percept until arrival, a replan (a new map blocks it, the base was
+        blocked) replacing it; a trip the base ended short of the goal twice in a row on
+        the same path is given up as unreachable."""
+        start_steps, ended_short = self._spent, 0
+        while self._spent - start_steps < self.config.target_step_cap:
+            if watch is not None and any(c.id not in watch for c in self._untried_candidates()):
+                return GoResult.INTERRUPTED
+            p = self._now
+            status = follower.update((p.x, p.y, p.yaw), self._planning_map(), goal_xy, radius)
+            if status is not FollowStatus.FOLLOWING:
+                return (GoResult.ARRIVED if status is FollowStatus.ARRIVED
+                        else GoResult.UNREACHABLE)
+            assert follower.path is not None
+            motion = Motion(tuple((float(x), float(y)) for x, y in follower.path.points))
+            yield from self._move(motion)
+            if self._now.moving:
+                ended_short = 0
+                continue
+            if self._now.collided:
+                self._bump(self._now.x, self._now.y, self._now.yaw)
+                follower.reset()
+                continue
+            ended_short += 1
+            if ended_short >= 2:
+                return GoResult.UNREACHABLE
+            follower.reset()
+        return GoResult.STEP_CAP
+
     def _face(self, target_xy: tuple[float, float]) -> Steps:
         """Turn until the heading is within ``face_tolerance`` of the target."""
         for _ in range(6):
@@ -431,9 +495,13 @@ class OvalAgent:
             err = wrap_angle(math.atan2(target_xy[1] - p.y, target_xy[0] - p.x) - p.yaw)
             if abs(err) <= self.config.face_tolerance:
                 return
+            if self.config.continuous:
+                yield from self._spin(err)
+                continue
             yield from self._act(Action.TURN_LEFT if err > 0 else Action.TURN_RIGHT)
 
-    def _verify(self, candidate: Candidate) -> Generator[Action, Percept, VerificationResult]:
+    def _verify(self, candidate: Candidate
+                ) -> Generator[Action | Motion, Percept, VerificationResult]:
         """Turn 360° collecting K views, then S = ω·φ + (1 − ω)·C_i with the entry's
         confidence as it stands after those views (they refresh the memory too). When the
         test failed at an entry that gained no observation in them, look again with the
@@ -444,11 +512,14 @@ class OvalAgent:
         views: list[View] = []
         images: list[NDArray[np.uint8]] = []
         before = self._entry_now(candidate)
-        for _ in range(cfg.views):
-            yield from self._act(Action.TURN_LEFT)
-            self._keep_view(views, images)
+        if self.config.continuous:
+            yield from self._turning_views(cfg.views, views, images)
+        else:
+            for _ in range(cfg.views):
+                yield from self._act(Action.TURN_LEFT)
+                self._keep_view(views, images)
         result = self._judge(candidate, before, views, images)
-        if not (result.passed or result.seen) and cfg.look_down:
+        if not (result.passed or result.seen) and cfg.look_down and not self.config.continuous:
             tilt = self._now.tilt
             yield from self._act(Action.LOOK_DOWN)
             if self._now.tilt < tilt:  # a camera that cannot tilt leaves it where it was
@@ -462,8 +533,31 @@ class OvalAgent:
         self.verifications.append(result)
         return result
 
-    def _keep_view(self, views: list[View], images: list[NDArray[np.uint8]]) -> None:
-        p = self._now
+    def _turning_views(self, k: int, views: list[View],
+                       images: list[NDArray[np.uint8]]) -> Steps:
+        """One continuous turn of ``k`` × 30° taking every frame; the views are the frames
+        nearest each 30° mark (a mark no frame came near is left out)."""
+        nearest: dict[int, tuple[float, Percept]] = {}
+        turned, yaw = 0.0, self._now.yaw
+        motion = Motion(spin=k * TURN_ANGLE_RAD, every_frame=True)
+        while True:
+            yield from self._move(motion)
+            p = self._now
+            turned += wrap_angle(p.yaw - yaw)
+            yaw = p.yaw
+            mark = round(turned / TURN_ANGLE_RAD)
+            off = abs(turned - mark * TURN_ANGLE_RAD)
+            if 1 <= mark <= k and off <= TURN_ANGLE_RAD / 2 and off < nearest.get(
+                    mark, (math.inf, p))[0]:
+                nearest[mark] = (off, p)
+            if not p.moving:
+                break
+        for mark in sorted(nearest):
+            self._keep_view(views, images, nearest[mark][1])
+
+    def _keep_view(self, views: list[View], images: list[NDArray[np.uint8]],
+                   percept: Percept | None = None) -> None:
+        p = percept or self._now
         views.append(View(p.detections, p.image_width, p.image_height, (p.x, p.y, p.yaw)))
         if p.rgb is not None:
             images.append(p.rgb)
@@ -513,6 +607,7 @@ class OvalAgent:
         self._synonyms = list(synonyms)
         self._terms = goal_terms(goal, synonyms)
         self._steps = 0
+        self._spent = 0.0
         self._candidates_tried = 0
         self._frontiers_tried = 0
         self._target = None
@@ -528,15 +623,37 @@ class OvalAgent:
             c.id for c in self.view.candidates(self._terms, self._preferences)}
 
     def _spend_step(self) -> None:
-        if self._steps >= self.config.max_steps:
+        if max(self._steps, self._spent) >= self.config.max_steps:
             raise _BudgetSpentError
-        self._steps += 1
+        self._steps = max(self._steps, math.ceil(self._spent)) + 1
 
     def _act(self, action: Action) -> Steps:
         """Emit one action and take in the percept that follows it."""
         self._spend_step()
+        self._spent = float(self._steps)
         percept = yield action
         self._observe(percept)
+
+    def _move(self, motion: Motion) -> Steps:
+        """Continuous mode: emit a motion (again: the base keeps it going), take in the next
+        percept and charge what the base did meanwhile."""
+        if self._spent >= self.config.max_steps:
+            raise _BudgetSpentError
+        p = self._now
+        percept = yield motion
+        self._observe(percept)
+        self._spent += motion_cost((p.x, p.y, p.yaw), (percept.x, percept.y, percept.yaw))
+        self._steps = math.ceil(self._spent)
+
+    def _spin(self, angle: float) -> Steps:
+        """Continuous mode: turn ``angle`` in place, re-deciding nothing until it ends."""
+        yield from self._drive(Motion(spin=angle))
+
+    def _drive(self, motion: Motion) -> Steps:
+        """Continuous mode: one motion until the base has finished it."""
+        yield from self._move(motion)
+        while self._now.moving:
+            yield from self._move(motion)
 
     def _observe(self, percept: Percept) -> None:
         """Keep the percept; the footprint P_τ gains the position when it changed (a turn in
@@ -586,7 +703,7 @@ class AgentRun:
         self.synonyms = list(synonyms)
         self.preferences = tuple(preferences)
         self.outcome: EpisodeOutcome | None = None
-        self._gen: Generator[Action, Percept, EpisodeOutcome] | None = None
+        self._gen: Generator[Action | Motion, Percept, EpisodeOutcome] | None = None
         self._last: Percept | None = None
 
     @property
@@ -594,22 +711,23 @@ class AgentRun:
         """Whether the episode is over (``outcome`` is set)."""
         return self.outcome is not None
 
-    def start(self, percept: Percept) -> Action | None:
-        """The first action for the percept at the start pose (None: over at once)."""
+    def start(self, percept: Percept) -> Action | Motion | None:
+        """The first action (or motion, in continuous mode) for the percept at the start
+        pose (None: over at once)."""
         if self._gen is not None:
             raise RuntimeError("AgentRun.start() called twice")
         self._gen = self.agent.run(self.goal, self.synonyms, percept, self.preferences)
         self._last = percept
         return self._advance(None)
 
-    def step(self, percept: Percept) -> Action | None:
+    def step(self, percept: Percept) -> Action | Motion | None:
         """The next action given the percept after the previous one (None: over)."""
         if self._gen is None or self.outcome is not None:
             raise RuntimeError("step() needs a started, unfinished run")
         self._last = percept
         return self._advance(percept)
 
-    def _advance(self, percept: Percept | None) -> Action | None:
+    def _advance(self, percept: Percept | None) -> Action | Motion | None:
         assert self._gen is not None and self._last is not None
         try:
             action = next(self._gen) if percept is None else self._gen.send(percept)

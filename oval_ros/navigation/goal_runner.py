@@ -42,6 +42,16 @@ action } until STOP or the step budget. Rules of the wait:
   logged) and a STOP fetches a fresh frame of the new timeline, instead of waiting for
   frames that will never come.
 
+**Continuous mode** (the agent yields :class:`~oval_ros.navigation.motion.Motion` s): a motion
+goes to the base's path follower (:class:`SendMotion`) and runs while the camera keeps
+streaming; every ``redecide_period`` (every frame for a motion that asks for it) the runner
+decides on the newest frame that is ready (its map, frontiers and memory arrived), with
+``Percept.moving`` set. A decision that yields the motion in flight sends nothing; another
+motion replaces it (the base preempts without stopping). When the base reports the motion
+ended (:meth:`GoalRunner.on_motion_answer`: arrived, or blocked, naming the frame after it
+stopped), the decision waits for that frame as after a discrete action. No ready frame for
+``step_timeout`` while moving ends the goal in an error.
+
 Service answers (the query and every action) must come within ``step_timeout``; a cancel
 ends the goal at the next tick, whatever it waits for. The query is sent again every
 ``query_retry`` until then: a request to a memory node that was killed and restarted is
@@ -68,6 +78,7 @@ from numpy.typing import NDArray
 from oval_ros.actions import Action
 from oval_ros.detections import Detection
 from oval_ros.navigation.agent import AgentRun, OvalAgent
+from oval_ros.navigation.motion import Motion
 from oval_ros.navigation.percept import Percept
 from oval_ros.navigation.verification import describe
 from oval_ros.robot import DEFAULT_ROBOT, RobotDescription
@@ -268,7 +279,13 @@ class FrameSync:
             stamps.append(self._parts["memory"])
         return max(stamps) if stamps else None
 
-    def percept(self, stamp: int, collided: bool) -> Percept:
+    def newest_ready_after(self, stamp: int) -> int | None:
+        """The newest frame after ``stamp`` with everything a decision waits for (the
+        continuous mode's re-decisions)."""
+        newer = [s for s in self._frames if s > stamp and self.ready(s)]
+        return max(newer) if newer else None
+
+    def percept(self, stamp: int, collided: bool, moving: bool = False) -> Percept:
         """The agent's percept of complete frame ``stamp`` (camera size known)."""
         pose = self._frames[stamp].pose
         joined, image = self._joined(stamp, "detections"), self._joined(stamp, "rgb")
@@ -276,7 +293,8 @@ class FrameSync:
             raise ValueError(f"frame {_s(stamp)} is not complete")
         x, y, yaw = self.robot.base_on_floor(pose.x, pose.y, pose.yaw)
         return Percept(x, y, yaw, pose.tilt, collided, joined.detections,
-                       self.camera[0], self.camera[1], None if image is None else image.rgb)
+                       self.camera[0], self.camera[1], None if image is None else image.rgb,
+                       moving)
 
     def _joined(self, stamp: int, part: str) -> _Frame | None:
         """The entry whose ``part`` ("detections" or "rgb") joins frame ``stamp``: the
@@ -337,17 +355,19 @@ class RunnerConfig:
     ``step_timeout`` for each service answer, ``start_timeout`` for the query service;
     ``query_retry``: the query (idempotent) is sent again when unanswered this long;
     ``action_retry``: an action unanswered this long is followed by a STOP (a no-op) that
-    fetches the frame where the robot now is."""
+    fetches the frame where the robot now is; ``redecide_period``: continuous mode, how often
+    the agent re-decides while the base moves."""
 
     sync_timeout: float = 10.0
     step_timeout: float = 30.0
     start_timeout: float = 5.0
     query_retry: float = 3.0
     action_retry: float = 10.0
+    redecide_period: float = 0.5
 
     def __post_init__(self) -> None:
         if not min(self.sync_timeout, self.step_timeout, self.start_timeout,
-                   self.query_retry, self.action_retry) > 0.0:
+                   self.query_retry, self.action_retry, self.redecide_period) > 0.0:
             raise ValueError("timeouts must be > 0 s")
 
 
@@ -385,6 +405,18 @@ class StepAnswer:
 
 
 @dataclass(frozen=True)
+class MotionAnswer:
+    """The base's result of the motion in flight: ``success`` when it ended (arrived, or
+    ``blocked``) with ``stamp`` the first frame after the base stopped; a failure (refused,
+    cancelled by someone else, timed out) ends the goal."""
+
+    success: bool
+    message: str
+    blocked: bool = False
+    stamp: int = 0
+
+
+@dataclass(frozen=True)
 class SendQuery:
     """Ask the memory for the goal's terms (its synonym layers)."""
 
@@ -402,6 +434,13 @@ class SendAction:
 
 
 @dataclass(frozen=True)
+class SendMotion:
+    """Continuous mode: hand the base this motion, replacing the one in flight."""
+
+    motion: Motion
+
+
+@dataclass(frozen=True)
 class Finish:
     """The goal is over."""
 
@@ -409,7 +448,7 @@ class Finish:
     message: str
 
 
-Command = SendQuery | SendAction | Finish
+Command = SendQuery | SendAction | SendMotion | Finish
 
 
 class _Phase(Enum):
@@ -417,6 +456,7 @@ class _Phase(Enum):
     QUERYING = auto()
     ACTING = auto()  # an action was sent; waiting for its answer
     SYNCING = auto()  # waiting for the frame the answer named
+    MOVING = auto()  # continuous mode: the base runs a motion (or the camera streams)
     DONE = auto()
 
 
@@ -455,7 +495,9 @@ class GoalRunner:
         self.message = ""
         self._phase = _Phase.WAITING_FOR_QUERY_SERVICE
         self._deadline = now + config.start_timeout
-        self._answer: QueryAnswer | StepAnswer | None = None
+        self._answer: QueryAnswer | StepAnswer | MotionAnswer | None = None
+        self._motion: Motion | None = None  # continuous mode: the motion in flight
+        self._next_decision = 0.0
         self._want: int | None = None  # the frame the next decision waits for
         self._collided = False
         self._started = False
@@ -502,6 +544,11 @@ class GoalRunner:
         if self._phase is _Phase.QUERYING:
             self._answer = answer
 
+    def on_motion_answer(self, answer: MotionAnswer) -> None:
+        """The base ended the motion in flight (ignored unless one is)."""
+        if self._phase is _Phase.MOVING and self._motion is not None:
+            self._answer = answer
+
     def on_step_answer(self, answer: StepAnswer) -> None:
         """The executor answered an action; its stamp raises the floor even when the goal
         ended meanwhile (a cancel, a timeout)."""
@@ -529,6 +576,8 @@ class GoalRunner:
             return None
         if self._phase in (_Phase.QUERYING, _Phase.ACTING):
             return self._on_answer(now)
+        if self._phase is _Phase.MOVING:
+            return self._while_moving(now)
         return self._maybe_decide(now)
 
     # -- steps of the life -------------------------------------------------------------
@@ -547,6 +596,7 @@ class GoalRunner:
             return None
         if isinstance(answer, QueryAnswer):
             return self._on_terms(answer, now)
+        assert isinstance(answer, StepAnswer)  # a motion's is taken only while moving
         if not answer.success:
             return self._finish(GoalOutcome.ERROR, f"{self._action_service} refused: "
                                 f"{answer.message}")
@@ -630,7 +680,40 @@ class GoalRunner:
             if behind:
                 self._reporter.drop("late_frame", f"{'/'.join(behind)} behind frame "
                                     f"{_s(stamp)}; deciding on what arrived")
-        percept = frames.percept(stamp, self._collided)
+        return self._decide(stamp, now, moving=False)
+
+    def _while_moving(self, now: float) -> Command | None:
+        """Continuous mode: the motion's end, or a re-decision on the newest ready frame."""
+        answer, self._answer = self._answer, None
+        if isinstance(answer, MotionAnswer):
+            self._motion = None
+            if not answer.success:
+                return self._finish(GoalOutcome.ERROR, f"the base's path follower: "
+                                    f"{answer.message}")
+            if self.frames.action_answered(answer.stamp):
+                self._collided = False  # time went back: decide on the new timeline's frames
+                self._deadline = now + self.config.step_timeout
+                return None
+            self._collided = answer.blocked
+            self._sync_on(answer.stamp, now)
+            return self._maybe_decide(now)
+        if now < self._next_decision:
+            return None
+        stamp = self.frames.newest_ready_after(self.frames.floor)
+        if stamp is None:
+            if now > self._deadline:
+                return self._finish(GoalOutcome.ERROR, f"no complete frame in "
+                                    f"{self.config.step_timeout:g} s while the base moved; are "
+                                    "the camera, the detector, mapping and memory running?")
+            return None
+        self._collided = False
+        return self._decide(stamp, now, moving=self._motion is not None)
+
+    def _decide(self, stamp: int, now: float, moving: bool) -> Command | None:
+        """The agent's decision on frame ``stamp`` and what it asks for."""
+        assert self.run is not None
+        frames = self.frames
+        percept = frames.percept(stamp, self._collided, moving)
         frames.decided_on(stamp)
         self._refetched = False
         if self._last_xy is not None:
@@ -646,7 +729,21 @@ class GoalRunner:
                 return self._finish(GoalOutcome.STOPPED, f"STOP ({outcome.reason.value})")
             return self._finish(GoalOutcome.STEP_BUDGET_EXHAUSTED,
                                 "no STOP within the step budget")
+        if isinstance(action, Motion):
+            return self._move(action, now)
         return self._send(action, now)
+
+    def _move(self, motion: Motion, now: float) -> SendMotion | None:
+        """Keep the motion in flight when the agent asks for it again, else send it."""
+        assert self.agent is not None
+        self.steps = self.agent.steps
+        self._phase, self._want = _Phase.MOVING, None
+        self._deadline = now + self.config.step_timeout
+        self._next_decision = now + (0.0 if motion.every_frame else self.config.redecide_period)
+        if motion == self._motion:
+            return None
+        self._motion = motion
+        return SendMotion(motion)
 
     def _send(self, action: Action, now: float, counted: bool = True) -> SendAction:
         self._counted = counted

@@ -15,8 +15,10 @@ from oval_ros.detections import Detection
 @dataclass(frozen=True)
 class Percept:
     """The robot's state after one action: pose (map frame, radians; ``tilt`` positive up),
-    whether a MOVE_FORWARD was blocked, the newest frame's detections and image size, and
-    optionally the frame itself (only the vision endpoint needs it)."""
+    whether a MOVE_FORWARD was blocked, the newest frame's detections and image size,
+    optionally the frame itself (only the vision endpoint needs it), and in continuous mode
+    whether the base is still executing the last :class:`~oval_ros.navigation.motion.Motion`
+    (``collided`` then says whether it ended blocked)."""
 
     x: float
     y: float
@@ -27,6 +29,7 @@ class Percept:
     image_width: int
     image_height: int
     rgb: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+    moving: bool = False
 
     @property
     def xy(self) -> tuple[float, float]:
