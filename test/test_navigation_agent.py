@@ -70,6 +70,7 @@ def drive(run: AgentRun, start: Percept, world: dict[str, Any],
     actions = []
     action = run.start(start)
     while action is not None:
+        assert isinstance(action, Action), "the discrete mode yields actions only"
         actions.append(action)
         if action is Action.STOP:
             break

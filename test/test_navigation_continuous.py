@@ -153,7 +153,7 @@ def test_the_continuous_agent_chooses_the_targets_the_discrete_agent_chooses() -
         config = AgentConfig(continuous=continuous, max_steps=120)
 
         class Recording(OvalAgent):
-            seen: list[Any] = []
+            seen: list[Any]
 
             def _go_to(self, goal_xy: Any, radius: Any, watch: Any) -> Any:
                 self.seen.append((self.phase, goal_xy))
