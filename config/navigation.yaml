@@ -7,6 +7,9 @@
     seed: 0                       # agent seed; goal k uses seed*100003 + k
     action_service: sim/step      # ExecuteAction-type service executing discrete actions:
                                   # sim/step (simulator) or base_controller/execute (real base)
+    motion_mode: discrete         # discrete: the paper's actions; continuous: paths to the
+                                  # base's FollowPath action while perceiving
+    follow_path_action: base_controller/follow_path  # the base's FollowPath (continuous mode)
     reliable_sensors: false       # true: reliable sensor subscriptions (reproducible runs)
     max_future_stamp: 2.0         # inputs further ahead of the node clock are refused (s)
     sync_slop: 0.03               # detections/colour join the nearest frame within this (s)
@@ -25,6 +28,7 @@
     step_timeout: 30.0            # answer timeout of the action service and memory/query (s)
     query_retry: 3.0              # memory/query resent when unanswered this long (s)
     action_retry: 10.0            # unanswered action: a STOP (no-op) fetches the frame (s)
+    redecide_period: 0.5          # continuous mode: decide again this often while moving (s)
     # --- settable at runtime (validated), applied from the next goal ---
     a_d: 1.0                      # frontier score o_d + o_s + o_f (paper constants)
     a_s: 0.5

@@ -75,7 +75,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--detector-latency", type=float, default=0.2,
                    help="--rehearsal: seconds the stand-in model server takes per image "
                    "(default 0.2)")
+    p.add_argument("--continuous", action="store_true",
+                   help="--rehearsal: the navigation's continuous mode (planned paths followed "
+                   "by base_controller while perceiving) instead of discrete actions")
     args = p.parse_args(argv)
+    if args.continuous and not args.rehearsal:
+        p.error("--continuous needs --rehearsal (a velocity-driven base)")
     if not 0.0 <= args.detector_latency <= 30.0:
         p.error("--detector-latency must be within 0..30 s")
     args.goal_list = [g.strip() for g in args.goals.split(",") if g.strip()]
@@ -105,6 +110,8 @@ def mission_graph(args: argparse.Namespace, out: Path) -> list[NodeSpec]:
         "memory": {"db_path": str(out / "memory.sqlite"),
                    "scene_key": f"world{args.world_seed}-floor{args.floor}"},
     }
+    if args.continuous:
+        per_node["navigation"] = {"motion_mode": "continuous"}
     return [with_parameters(spec, **per_node.get(spec.name, {})) for spec in graph]
 
 

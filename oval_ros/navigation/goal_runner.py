@@ -497,6 +497,9 @@ class GoalRunner:
         self._deadline = now + config.start_timeout
         self._answer: QueryAnswer | StepAnswer | MotionAnswer | None = None
         self._motion: Motion | None = None  # continuous mode: the motion in flight
+        # The frame decided on last and the base's map pose in it (x, y, yaw): where a
+        # motion's map-frame path is tied to odometry.
+        self.decision: tuple[int, tuple[float, float, float]] | None = None
         self._next_decision = 0.0
         self._want: int | None = None  # the frame the next decision waits for
         self._collided = False
@@ -715,6 +718,7 @@ class GoalRunner:
         frames = self.frames
         percept = frames.percept(stamp, self._collided, moving)
         frames.decided_on(stamp)
+        self.decision = (stamp, (percept.x, percept.y, percept.yaw))
         self._refetched = False
         if self._last_xy is not None:
             self.path_length += math.hypot(percept.x - self._last_xy[0],

@@ -39,6 +39,8 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      0.1, 600.0),
     ("action_retry", 10.0, "an action unanswered this long is followed by a STOP (no-op) "
      "that fetches the current frame; actions are never resent (s)", 0.1, 600.0),
+    ("redecide_period", 0.5, "continuous mode: the agent decides again this often while the "
+     "base moves (s)", 0.05, 60.0),
     ("a_d", 1.0, "A_d, weight of the distance term o_d", 0.0, 100.0),
     ("a_s", 0.5, "A_s, weight of the semantic term o_s", 0.0, 100.0),
     ("a_f", 1.0, "A_f, weight of the footprint term o_f", 0.0, 100.0),
@@ -72,7 +74,8 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      "viewpoints over explored space not yet seen closely enough for the goal's size, "
      "before walking at random", None, None),
 ))
-RUNNER = frozenset({"sync_timeout", "step_timeout", "query_retry", "action_retry"})
+RUNNER = frozenset({"sync_timeout", "step_timeout", "query_retry", "action_retry",
+                    "redecide_period"})
 AGENT = frozenset(t.name for t in TUNABLE) - RUNNER
 # When an agent parameter's change takes effect (the runner's apply at once).
 NEXT_GOAL = "applies from the next goal"
@@ -83,14 +86,16 @@ def runner_config(values: Mapping[str, Any]) -> RunnerConfig:
     return RunnerConfig(sync_timeout=float(values["sync_timeout"]),
                         step_timeout=float(values["step_timeout"]),
                         query_retry=float(values["query_retry"]),
-                        action_retry=float(values["action_retry"]))
+                        action_retry=float(values["action_retry"]),
+                        redecide_period=float(values["redecide_period"]))
 
 
 def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
-                 endpoint: VisionEndpointConfig, robot: RobotDescription = DEFAULT_ROBOT
-                 ) -> AgentConfig:
+                 endpoint: VisionEndpointConfig, robot: RobotDescription = DEFAULT_ROBOT,
+                 continuous: bool = False) -> AgentConfig:
     """Algorithm 1's configuration from parameter values (ValueError when one is invalid);
-    verification projects candidates with ``robot``'s camera."""
+    verification projects candidates with ``robot``'s camera; ``continuous``: motions for a
+    path follower instead of discrete actions."""
     v = values
     scoring = ScoringConfig(
         a_d=v["a_d"], a_s=v["a_s"], a_f=v["a_f"], sigma_d=v["sigma_d"], sigma_s=v["sigma_s"],
@@ -102,7 +107,7 @@ def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
         goal_radius=v["goal_radius"], target_step_cap=v["target_step_cap"],
         frontier_policy=FrontierPolicy(v["frontier_policy"]), scoring=scoring,
         use_verification=v["use_verification"], search_unsearched=v["search_unsearched"],
-        reapproach_attempts=v["reapproach_attempts"],
+        reapproach_attempts=v["reapproach_attempts"], continuous=continuous,
         verification=VerificationConfig(
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
             look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,

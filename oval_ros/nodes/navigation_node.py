@@ -15,8 +15,9 @@ The ROS-free parts: :mod:`oval_ros.navigation.navigator` (inputs, starting a goa
 :mod:`~oval_ros.navigation.tunables` (the runtime parameters). This node converts what
 arrives (:mod:`oval_ros.nodes.navigation_inputs`), turns the runner's commands into
 ``memory/query`` and ``action_service`` calls (ExecuteAction: the simulator's ``sim/step``,
-or a real base's ``base_controller/execute``) and publishes status, feedback, result and
-markers; nothing blocks an executor thread.
+or a real base's ``base_controller/execute``; in continuous mode motions go to the base's
+``FollowPath`` action through :mod:`oval_ros.nodes.navigation_motion`) and publishes status,
+feedback, result and markers; nothing blocks an executor thread.
 """
 
 from __future__ import annotations
@@ -60,6 +61,9 @@ from oval_ros.node_kit.robot_params import declare_robot
 from oval_ros.node_kit.shared_params import declare_shared_rule
 from oval_ros.node_kit.stamp_params import declare_max_future, declare_sync_slop
 from oval_ros.nodes.navigation_inputs import NavigationInputs
+from oval_ros.nodes.navigation_motion import MotionLink
+
+MOTION_MODES = ("discrete", "continuous")
 
 T = TypeVar("T")
 
@@ -102,6 +106,9 @@ class NavigationNode(Node):
         self.inputs.subscribe(self._reliable, self._use_vision_endpoint, loop)
         action = self.nav.setup.action_service
         self._step = self.create_client(ExecuteAction, action, callback_group=loop)
+        self._motion = MotionLink(self, self._follow_action, self._lock, self.drops,
+                                  self._advance, self._reliable, loop) \
+            if self._continuous else None
         self._query = self.create_client(QueryMemory, "memory/query", callback_group=loop)
         self._reject = self.create_client(RejectMemoryEntry, "memory/reject", callback_group=loop)
         self._status = self.create_publisher(NavigationStatus, "navigation/status", qos.LATCHED)
@@ -140,6 +147,17 @@ class NavigationNode(Node):
         action_service = fixed("action_service", "sim/step", "ExecuteAction-type service that "
                                "executes discrete actions (sim/step, or a real base's "
                                "base_controller/execute)", "its client is made at start")
+        mode = fixed("motion_mode", "discrete", "discrete: the paper's actions through "
+                     "action_service; continuous: planned paths to the base's FollowPath "
+                     "action while perceiving (a velocity-driven base)",
+                     "it decides which clients are made at start")
+        if mode not in MOTION_MODES:
+            raise ValueError(f"parameter motion_mode must be one of {MOTION_MODES}, "
+                             f"got {mode!r}")
+        self._continuous = mode == "continuous"
+        self._follow_action = fixed("follow_path_action", "base_controller/follow_path",
+                                    "FollowPath action of the base (continuous mode)",
+                                    "its client is made at start")
         self._reliable = fixed("reliable_sensors", False, "receive sensor streams reliably "
                                "(reproducible runs) instead of best effort", rp.QOS_FIXED)
         max_future, sync_slop = declare_max_future(self), declare_sync_slop(self)
@@ -166,7 +184,8 @@ class NavigationNode(Node):
             params.declare(*t, rp.AT_ONCE if t.name in tunables.RUNNER else tunables.NEXT_GOAL)
         runner = params.bind(tunables.RUNNER, tunables.runner_config, self._set_runner_config)
         agent = params.bind(tunables.AGENT,
-                            lambda v: tunables.agent_config(v, use_vision, vision, robot),
+                            lambda v: tunables.agent_config(v, use_vision, vision, robot,
+                                                            self._continuous),
                             partial(self._set_nav, "agent_config"))
         map_config = ObstacleMapConfig(resolution=resolution, robot_radius=robot.radius + margin)
         evidence = EvidenceConfig(rejection_factor=shared.rejection_factor)
@@ -273,6 +292,12 @@ class NavigationNode(Node):
                 runner.on_step_answer)
             if command.counted:
                 self._publish(report_of(runner), goal)
+        elif isinstance(command, gr.SendMotion):
+            if self._motion is None:  # the agent is configured from motion_mode: never
+                runner.on_motion_answer(gr.MotionAnswer(False, "a motion in discrete mode"))
+            else:
+                self._motion.send(runner, command.motion)
+            self._publish(report_of(runner), goal)
         elif isinstance(command, gr.Finish):
             self._finish(goal, command)
 
@@ -303,6 +328,8 @@ class NavigationNode(Node):
 
     def _finish(self, goal: _Goal, command: gr.Finish) -> None:
         self._goal = None
+        if self._motion is not None:
+            self._motion.stop()
         runner, outcome = goal.runner, command.outcome.value
         report = report_of(runner, command.message, outcome)
         self._publish(report, goal)
