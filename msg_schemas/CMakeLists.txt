@@ -7,6 +7,7 @@ find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(sensor_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
 # Actions: goal ids and status come from unique_identifier_msgs and action_msgs.
 find_package(action_msgs REQUIRED)
 find_package(unique_identifier_msgs REQUIRED)
@@ -30,7 +31,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SimReset.srv"
   "srv/EvaluateStop.srv"
   "action/FindObject.action"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs action_msgs
+  "action/FollowPath.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs nav_msgs action_msgs
     unique_identifier_msgs
 )
 

@@ -15,8 +15,16 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseWithCovarianceStamped, Quaternion, Transform
+from geometry_msgs.msg import (
+    Point,
+    Pose,
+    PoseStamped,
+    PoseWithCovarianceStamped,
+    Quaternion,
+    Transform,
+)
 from nav_msgs.msg import MapMetaData, OccupancyGrid, Odometry
+from nav_msgs.msg import Path as PathMsg
 from numpy.typing import NDArray
 from oval_interfaces.msg import Detection as DetectionMsg
 from oval_interfaces.msg import Detections as DetectionsMsg
@@ -61,6 +69,8 @@ MAX_GRID_SIDE = 32768
 MAX_GRID_CELLS = 1 << 26
 # Largest |coordinate| (m) of a frontier or memory entry taken from a message.
 MAX_COORDINATE = GRID_LIMITS.max_origin
+# Most poses of a path taken from a message (a 10 km path at 1 m spacing).
+MAX_PATH_POSES = 10000
 
 
 class ConversionError(ValueError):
@@ -270,6 +280,40 @@ def matrix_to_pose(t: FloatArray) -> Pose:
     pose.position = Point(x=float(t[0, 3]), y=float(t[1, 3]), z=float(t[2, 3]))
     pose.orientation = matrix_to_quaternion(t[:3, :3])
     return pose
+
+
+def path_to_points(msg: PathMsg, frame: str) -> FloatArray:
+    """nav_msgs/Path -> (N, 2) x, y of its poses (N may be 0). Refuses a path whose
+    header, or any pose's header, names a frame other than ``frame`` (empty = ``frame``),
+    more than MAX_PATH_POSES poses, and non-finite coordinates or any beyond
+    MAX_COORDINATE. Orientations are not read: a follower steers along the points."""
+    frames = {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)} - {"", frame}
+    if frames:
+        raise ConversionError(f"path in frame {sorted(frames)[0]!r}, expected {frame!r}")
+    if len(msg.poses) > MAX_PATH_POSES:
+        raise ConversionError(f"path of {len(msg.poses)} poses (at most {MAX_PATH_POSES})")
+    points = np.array([[p.pose.position.x, p.pose.position.y] for p in msg.poses],
+                      dtype=np.float64).reshape(-1, 2)
+    if not np.all(np.isfinite(points)):
+        raise ConversionError("path holds a non-finite position")
+    if points.size and float(np.max(np.abs(points))) > MAX_COORDINATE:
+        raise ConversionError(f"path reaches beyond {MAX_COORDINATE:g} m from the origin")
+    return points
+
+
+def points_to_path(points: NDArray[np.floating], header: Header) -> PathMsg:
+    """(N, 2) x, y -> nav_msgs/Path in ``header``'s frame, each pose heading towards the
+    next (the last one keeps the previous heading)."""
+    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    msg = PathMsg(header=header)
+    yaw = 0.0
+    for i, (x, y) in enumerate(xy):
+        if i + 1 < len(xy):
+            yaw = math.atan2(xy[i + 1, 1] - y, xy[i + 1, 0] - x)
+        pose = Pose(position=Point(x=float(x), y=float(y)),
+                    orientation=Quaternion(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0)))
+        msg.poses.append(PoseStamped(header=header, pose=pose))
+    return msg
 
 
 def pose_to_sample(pose: Pose, stamp: Time) -> PoseSample:

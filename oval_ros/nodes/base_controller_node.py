@@ -29,8 +29,13 @@ group, so a second request is taken while the first is pending and refused as bu
 and subscriptions share one mutually exclusive group. One thread (the default executor)
 runs them all, which keeps the shared state free of locks.
 
+Also serves ``base_controller/follow_path`` (``oval_interfaces/action/FollowPath``, the
+continuous mode: :mod:`oval_ros.nodes.base_follow_action`) on the same odometry, corridor
+and timer; an ``execute`` request while a path runs is refused as busy, and vice versa.
+
 Parameters (:mod:`oval_ros.node_kit.runtime_params`): the controller's gains, tolerances,
-steps and timeouts apply from the next action, the safety corridor from the next depth
+steps and timeouts apply from the next action, the follower's (``follow_*``) from the next
+goal, the safety corridor from the next depth
 frame, the settle/frame/depth timeouts at once; the control rate is read-only.
 """
 
@@ -67,8 +72,9 @@ from oval_ros.base.controller import (
 from oval_ros.geometry import CameraIntrinsics, yaw_of
 from oval_ros.node_kit.common import DropCounter, guard_callback, run_node
 from oval_ros.node_kit.robot_params import declare_robot
-from oval_ros.node_kit.runtime_params import AT_ONCE, RuntimeParameters, fixed
+from oval_ros.node_kit.runtime_params import AT_ONCE, SHARED_FRAMES, RuntimeParameters, fixed
 from oval_ros.node_kit.stamp_params import declare_stamp_guard
+from oval_ros.nodes import base_follow_action as follow
 from oval_ros.robot import RobotDescription
 from oval_ros.ros_convert import (
     ConversionError,
@@ -220,6 +226,19 @@ class BaseControllerNode(Node):
         # One odom or depth message stamped far ahead would otherwise block every later
         # odometry (out of order) or keep one clearance "fresh" for ever.
         self._stamps = declare_stamp_guard(self)
+        odom_frame = fixed(self, "odom_frame", "odom", "frame follow_path goals must be in "
+                           "(REP 105; an empty frame_id means this one)", SHARED_FRAMES)
+        for name, default, description, low, high in follow.FOLLOWER:
+            p.declare(follow.PREFIX + name, float(default), description, low, high,
+                      follow.NEXT_GOAL)
+        # Applied to the action lazily: it is made below, a change can only come later.
+        follower = p.bind([*follow.NAMES, "safety_distance"],
+                          partial(follow.follower_config, robot),
+                          lambda c: setattr(self._follow, "config", c))
+        feedback = p.declare("follow_feedback_period", 0.2, "follow_path feedback at most "
+                             "this often (s)", 0.02, 10.0, AT_ONCE)
+        p.bind(["follow_feedback_period"], lambda v: float(v["follow_feedback_period"]),
+               lambda t: setattr(self._follow, "feedback_period", t))
 
         self.drops = DropCounter(self)
         self.controller = BaseController(self.config)
@@ -244,6 +263,13 @@ class BaseControllerNode(Node):
         self.create_timer(self.config.period, self._on_tick, callback_group=io_group)
         self.create_service(ExecuteAction, "base_controller/execute", self._on_execute,
                             callback_group=ReentrantCallbackGroup())
+        io = follow.BaseIO(
+            now=self._now, odom=lambda: [(o.stamp, o.pose) for o in self._odom],
+            clearance=self._current_clearance, publish=self._publish,
+            rest=lambda: (self.config, self._settle_timeout, self._frame_timeout),
+            busy=lambda: self._run is not None)
+        self._follow = follow.FollowPathAction(self, io, self.drops, odom_frame, follower,
+                                               float(feedback), io_group)
         p.seal()
         self.get_logger().info(
             f"base_controller ready: {self.config.control_rate:.0f} Hz, safety distance "
@@ -294,6 +320,7 @@ class BaseControllerNode(Node):
         if not self._plausible_stamp("depth", stamp):
             return
         self._clearance = Clearance(gap, stamp, self._pose_at(stamp))
+        self._follow.on_depth(stamp, msg.header.stamp)
         run = self._run
         if (run is not None and run.phase is Phase.WAITING_FRAME and run.frame_stamp is None
                 and stamp >= run.rest_stamp):
@@ -330,8 +357,9 @@ class BaseControllerNode(Node):
     async def _on_execute(
         self, request: ExecuteAction.Request, response: ExecuteAction.Response
     ) -> ExecuteAction.Response:
-        if self._run is not None:
-            self._answer(response, ActionReply(False, "busy: another action is running"))
+        if self._run is not None or self._follow.active:
+            self._answer(response, ActionReply(False, "busy: another action or a "
+                                               "follow_path goal is running"))
             return response
         try:
             outcome = await self._execute(request.action)
@@ -382,6 +410,7 @@ class BaseControllerNode(Node):
     def _on_tick(self) -> None:
         run = self._run
         if run is None:
+            self._follow.tick(self._now())
             return
         try:
             self._advance(run, self._now())
@@ -440,6 +469,7 @@ class BaseControllerNode(Node):
         run = self._run
         if run is not None:
             self._finish(run, ActionReply(False, "base_controller is shutting down"))
+        self._follow.shutdown()
         try:
             self._publish(0.0, 0.0)
             self._pub_cmd.wait_for_all_acked(Duration(seconds=1.0))
