@@ -78,6 +78,7 @@ class _Goal:
     done: Future = field(default_factory=Future)
     query: Future | None = None  # the memory/query and action requests in flight
     action: Future | None = None
+    reported_steps: int = 0  # continuous mode: the steps the status last reported
 
 
 def _end(result: FindObject.Result, cancel_requested: bool) -> End:
@@ -279,6 +280,9 @@ class NavigationNode(Node):
             command = runner.tick(time.monotonic(), ready)
             if command is not None:
                 self._execute_command(goal, command)
+            elif self._continuous and runner.steps != goal.reported_steps and not runner.done:
+                self._publish(report_of(runner), goal)  # a decision that kept the motion
+                goal.reported_steps = runner.steps
 
     def _execute_command(self, goal: _Goal, command: gr.Command) -> None:
         runner = goal.runner
@@ -298,6 +302,7 @@ class NavigationNode(Node):
             else:
                 self._motion.send(runner, command.motion)
             self._publish(report_of(runner), goal)
+            goal.reported_steps = runner.steps
         elif isinstance(command, gr.Finish):
             self._finish(goal, command)
 
