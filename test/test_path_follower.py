@@ -242,6 +242,28 @@ def test_unknown_clearance_stops_forward_motion(bad: float) -> None:
     assert follower.clearance == 0.0
 
 
+def test_goals_replacing_each_other_before_an_obstacle_still_end_blocked() -> None:
+    """An agent that sends a new path at every frame while the base stands before an
+    obstacle must still hear BLOCKED: the blocked time is the base's, not the goal's."""
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, seed=0)
+    now, ended = 0.0, None
+    for k in range(100):  # a new goal every 0.2 s, each a little different
+        if k % 4 == 0:
+            follower.start(np.array([[0.0, 0.0], [2.0, 0.01 * k]]), 0.0, now)
+        command = follower.update(model.pose, 0.0, now)
+        model.step(command.vx, command.wz, PERIOD)
+        now += PERIOD
+        if command.state.terminal:
+            ended = command
+            break
+    assert ended is not None and ended.state is FollowState.BLOCKED
+    assert now <= CFG.blocked_time + 0.5
+    # A goal after the end starts afresh: it is not BLOCKED at once.
+    follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, now)
+    assert follower.update(model.pose, math.inf, now).state is FollowState.FOLLOWING
+
+
 @pytest.mark.parametrize("bad", [Pose2D(math.nan, 0.0, 0.0), Pose2D(0.0, math.inf, 0.0),
                                  Pose2D(0.0, 0.0, math.nan)])
 def test_non_finite_pose_is_refused(bad: Pose2D) -> None:

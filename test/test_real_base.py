@@ -73,7 +73,7 @@ GOAL_TIMEOUT = 600.0  # s: a bound on a hang; max_steps bounds the goal
 REST_SPEED = 1e-6  # m/s, rad/s: odometry's twist at rest (the driver reports it exactly)
 
 
-def start_graph(processes: Processes, db: Path) -> None:
+def start_graph(processes: Processes, db: Path, motion_mode: str = "discrete") -> None:
     common = ["use_sim_time:=true"]
     reliable = [*common, "reliable_sensors:=true"]
     params = {
@@ -84,7 +84,8 @@ def start_graph(processes: Processes, db: Path) -> None:
         "memory": [*reliable, f"db_path:={db}"],
         "base_controller": [*common, *BASE],
         "navigation": [*reliable, f"max_steps:={MAX_STEPS}", "verify_look_down:=false",
-                       "action_service:=base_controller/execute"],
+                       "action_service:=base_controller/execute",
+                       f"motion_mode:={motion_mode}"],
     }
     for name, extra in params.items():
         cmd = [executable(name), "--ros-args"]
@@ -148,8 +149,10 @@ class Goals:
 
 
 @pytest.fixture
-def mission(processes: Processes, tmp_path: Path) -> Iterator[MissionClient]:
-    start_graph(processes, tmp_path / "memory.sqlite")
+def mission(processes: Processes, tmp_path: Path,
+            request: pytest.FixtureRequest) -> Iterator[MissionClient]:
+    """The graph started, in the navigation's motion mode of an indirect parameter."""
+    start_graph(processes, tmp_path / "memory.sqlite", getattr(request, "param", "discrete"))
     client = MissionClient()
     client.wait_ready(90.0)
     yield client
@@ -222,11 +225,14 @@ def reach_all(mission: MissionClient, processes: Processes, goals: Sequence[str]
     return "; ".join(lines)
 
 
+@pytest.mark.parametrize("mission", ["discrete", "continuous"], indirect=True)
 def test_a_goal_then_ctrl_c_on_a_velocity_driven_base(
     mission: MissionClient, processes: Processes, tmp_path: Path
 ) -> None:
     """The cup through the action on the cmd_vel base, reached; then oval_goal's Ctrl-C
-    mid-goal cancels it and leaves the base standing."""
+    mid-goal cancels it and leaves the base standing. In both motion modes: the paper's
+    discrete actions through base_controller/execute, and the continuous mode's paths
+    through base_controller/follow_path."""
     began = time.monotonic()
     base = Base(mission)
     line = reach_all(mission, processes, GOALS[:1])

@@ -196,6 +196,11 @@ class PathFollower:
             path = path[keep]
         if self._state.terminal or self._state is FollowState.IDLE:
             self._vx = self._wz = 0.0
+            self._stall_ref = None
+            self._blocked_since = None
+        # else a preemption: standing before an obstacle and making no progress are the
+        # base's, not the goal's, so goals replacing each other faster than blocked_time
+        # (an agent replanning at every frame) still end BLOCKED
         self._path = path
         self._cumulative = np.zeros(0)
         self._segment = 0
@@ -205,8 +210,6 @@ class PathFollower:
         self._travelled = 0.0
         self._t_start = self._t_last = now
         self._last_pose = None
-        self._stall_ref = None
-        self._blocked_since = None
         self._message = ""
         self._state = FollowState.FOLLOWING if len(path) else FollowState.SPINNING
 
