@@ -9,6 +9,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import pytest
 from conftest import executable
 
 
@@ -36,7 +37,9 @@ def test_mission_writes_a_report(tmp_path: Path) -> None:
         "sim_bridge", "auto_labeller", "mapping", "memory", "navigation"}
 
 
-def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_or_sigterm_stops_every_process(tmp_path: Path, signum: int) -> None:
+    """Ctrl-C, or a supervisor's (or `timeout`'s) SIGTERM, stops every node of the graph."""
     proc = mission(tmp_path / "report", "--goals", "bathtub,toilet")
     sim_log = tmp_path / "report" / "logs" / "sim_bridge.log"
 
@@ -46,9 +49,15 @@ def test_ctrl_c_stops_every_process(tmp_path: Path) -> None:
     while time.monotonic() < deadline and not sim_is_up():
         time.sleep(0.1)  # a poll inside the deadline loop
     assert sim_is_up()
-    proc.send_signal(signal.SIGINT)  # while the graph is starting or the first goal runs
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                              text=True).stdout.split()
+    assert len(children) >= 5, children  # the graph's nodes
+    proc.send_signal(signum)  # while the graph is starting or the first goal runs
     out, _ = proc.communicate(timeout=180)  # a bound on a hang, not a speed requirement
     assert proc.returncode == 130, out
     assert "nodes stopped" in out
+    left = [pid for pid in children if Path(f"/proc/{pid}").exists()
+            and "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()]
+    assert not left, f"nodes left behind: {left}"
     stray = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True)
     assert stray.stdout.strip() == "", f"processes left behind: {stray.stdout}"

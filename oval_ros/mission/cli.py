@@ -10,10 +10,12 @@ import argparse
 import math
 import os
 import platform
+import signal
 import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
+from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -115,9 +117,17 @@ def mission_graph(args: argparse.Namespace, out: Path) -> list[NodeSpec]:
     return [with_parameters(spec, **per_node.get(spec.name, {})) for spec in graph]
 
 
+def _terminate(signum: int, frame: FrameType | None) -> None:
+    """SIGTERM (a supervisor, `timeout`) stops the mission as Ctrl-C does: the graph is
+    stopped, not orphaned. Once: the stop itself must not be interrupted."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``oval_mission``; returns the process exit code."""
     args = parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     out = args.out or Path("reports") / time.strftime("mission-%Y%m%d-%H%M%S")
     bag = None if args.record is None else Path(args.record) if args.record else out / "bag"
     if bag is not None and bag.exists():
