@@ -53,6 +53,9 @@ class NodeGraph:
     log_dir: Path
     nodes: list[NodeSpec]
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    # Words before each node's command, e.g. ``ip netns exec <ns>`` (it execs the node, so
+    # the PID and the signals stay the node's own).
+    prefix: list[str] = field(default_factory=list)
 
     def start(self) -> None:
         """Start every node with its files, parameters and remaps; stdout/stderr go to
@@ -69,7 +72,7 @@ class NodeGraph:
         self._spawn(next(s for s in self.nodes if s.name == name), "ab")
 
     def _spawn(self, spec: NodeSpec, log_mode: str) -> None:
-        cmd = [executable(spec.executable), *spec.ros_args(config_dir())]
+        cmd = [*self.prefix, executable(spec.executable), *spec.ros_args(config_dir())]
         log = (self.log_dir / f"{spec.name}.log").open(log_mode)
         self.procs[spec.name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                                  env=self.env, start_new_session=True)
