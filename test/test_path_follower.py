@@ -242,6 +242,20 @@ def test_unknown_clearance_stops_forward_motion(bad: float) -> None:
     assert follower.clearance == 0.0
 
 
+def test_blocked_ahead_with_the_path_bending_away_turns_to_it_and_drives_on() -> None:
+    """Stopped before a counter (clearance 0 straight ahead) with a path leaving at ~40°
+    to the left: not BLOCKED, the base turns in place to the path and follows it."""
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=2)
+    follower.start(np.array([[0.0, 0.0], [2.0, 1.7]]), 0.0, 0.0)
+    run = drive(follower, model, clearance=lambda p: 0.0 if abs(p.yaw) < math.radians(20)
+                else math.inf)
+    assert run.final.state is FollowState.ARRIVED, run.final
+    assert math.hypot(model.pose.x - 2.0, model.pose.y - 1.7) < 0.3
+    assert all(c.vx == 0.0 for c, p in zip(run.commands, run.poses, strict=True)
+               if abs(p.yaw) < math.radians(20))
+
+
 def test_goals_replacing_each_other_before_an_obstacle_still_end_blocked() -> None:
     """An agent that sends a new path at every frame while the base stands before an
     obstacle must still hear BLOCKED: the blocked time is the base's, not the goal's."""

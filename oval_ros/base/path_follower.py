@@ -43,6 +43,8 @@ from oval_ros.robot import DEFAULT_ROBOT
 # A clearance this close to the safety distance asks for rest: the square-root cap would
 # otherwise creep towards the obstacle at ever smaller speeds.
 CLEARANCE_DEAD_BAND = 0.02
+# Blocked ahead with the path this far off the heading (rad): turn to it first.
+ALIGN_WHEN_BLOCKED = math.radians(10.0)
 # Consecutive path points nearer than this are one point (a zero-length segment has no
 # direction).
 MIN_SEGMENT = 1e-6
@@ -344,6 +346,11 @@ class PathFollower:
         v = min(v, math.sqrt(2.0 * cfg.linear_accel * to_end))
         free = self._clearance - cfg.safety_distance
         if free <= CLEARANCE_DEAD_BAND:
+            if abs(heading_error) > ALIGN_WHEN_BLOCKED:
+                # The corridor looks straight ahead while the path bends away: a round base
+                # turns in place safely, so face the path before judging it blocked.
+                self._blocked_since = None
+                return 0.0, self._turn_rate(heading_error)
             if self._blocked_since is None:
                 self._blocked_since = now
             if now - self._blocked_since >= cfg.blocked_time and self._vx == 0.0:

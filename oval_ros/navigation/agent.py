@@ -643,6 +643,8 @@ class OvalAgent:
         percept = yield motion
         self._observe(percept)
         self._spent += motion_cost((p.x, p.y, p.yaw), (percept.x, percept.y, percept.yaw))
+        if percept.collided and not percept.moving:
+            self._spent += 1.0  # as a forward move the base refused in the discrete mode
         self._steps = math.ceil(self._spent)
 
     def _spin(self, angle: float) -> Steps:
