@@ -47,4 +47,11 @@
 /**/navigation:
   ros__parameters:
     action_service: base_controller/execute  # actions driven closed-loop on cmd_vel + odom
+    inflation_margin: 0.04       # m; the real robot's: paths keep robot.radius + 4 cm from
+                                 # obstacles (the continuous mode's base touched furniture
+                                 # 124 times in the default mission without it)
     verify_look_down: false      # base_controller refuses LOOK_DOWN (a fixed camera)
+
+/**/mapping:
+  ros__parameters:
+    inflation_margin: 0.04       # m; frontier reachability as the navigation plans

@@ -216,7 +216,10 @@ def test_a_blocked_base_replans_around_the_bump() -> None:
     # The base stopped before something on the way: the agent marks it and plans anew.
     command = run.step(Percept(0.3, 0.0, 0.0, 0.0, True, (), 100, 100, moving=False))
     assert isinstance(command, Motion) and command.path and command != first
-    assert len(agent._bumps) == 1
+    # Marks across the front of the base: on an arc what stopped it may be beside it.
+    assert len(agent._bumps) == 3
+    bearings = sorted(round(math.degrees(math.atan2(by, bx - 0.3))) for bx, by in agent._bumps)
+    assert bearings == [-45, 0, 45]
 
 
 def test_nothing_known_ends_on_the_budget_charged_by_motion() -> None:

@@ -256,6 +256,34 @@ def test_blocked_ahead_with_the_path_bending_away_turns_to_it_and_drives_on() ->
                if abs(p.yaw) < math.radians(20))
 
 
+def test_turning_and_pushing_against_a_jamb_beside_the_corridor_ends_blocked() -> None:
+    """Pressed against something the forward corridor does not see, the base can still
+    turn: turning resets the stall timer, but not getting anywhere along the path ends the
+    goal BLOCKED all the same, also across the agent's new paths."""
+
+    class Jammed(DiffDriveModel):
+        def step(self, vx: float, wz: float, dt: float) -> Pose2D:
+            moved = super().step(vx, wz, dt)
+            self.pose = Pose2D(0.0, 0.0, moved.yaw)  # turns, never leaves the spot
+            return self.pose
+
+    follower = PathFollower()
+    model = Jammed(LATENT, seed=0)
+    now, ended = 0.0, None
+    for k in range(400):
+        if k % 40 == 0:  # turning to each new path resets the stall timer
+            follower.start(np.array([[0.0, 0.0], [1.0, 0.8 * (-1) ** (k // 40)]]), 0.0, now)
+        command = follower.update(model.pose, math.inf, now)
+        model.step(command.vx, command.wz, PERIOD)
+        now += PERIOD
+        if command.state.terminal:
+            ended = command
+            break
+    assert ended is not None and ended.state is FollowState.BLOCKED, ended
+    assert "without getting" in ended.message
+    assert now <= CFG.stall_time + math.pi / CFG.max_angular_speed + 1.0
+
+
 def test_goals_replacing_each_other_before_an_obstacle_still_end_blocked() -> None:
     """An agent that sends a new path at every frame while the base stands before an
     obstacle must still hear BLOCKED: the blocked time is the base's, not the goal's."""

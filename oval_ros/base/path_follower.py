@@ -177,6 +177,7 @@ class PathFollower:
         self._last_pose: Pose2D | None = None
         self._stall_ref: tuple[float, Pose2D] | None = None
         self._blocked_since: float | None = None
+        self._stuck_ref: tuple[float, Pose2D] | None = None
         self._clearance = math.inf
 
     # -- goal -------------------------------------------------------------------------
@@ -200,6 +201,7 @@ class PathFollower:
             self._vx = self._wz = 0.0
             self._stall_ref = None
             self._blocked_since = None
+            self._stuck_ref = None
         # else a preemption: standing before an obstacle and making no progress are the
         # base's, not the goal's, so goals replacing each other faster than blocked_time
         # (an agent replanning at every frame) still end BLOCKED
@@ -286,6 +288,9 @@ class PathFollower:
         if self._stalled(pose, now, desired):
             return self._finish(FollowState.BLOCKED,
                                 f"no progress for {cfg.stall_time:.1f} s")
+        if self._stuck(pose, now):
+            return self._finish(FollowState.BLOCKED, "following the path without getting "
+                                f"{cfg.stall_distance:.2f} m anywhere")
         self._vx = _step_towards(self._vx, desired[0], cfg.linear_accel * dt)
         self._wz = _step_towards(self._wz, desired[1], cfg.angular_accel * dt)
         if self._stopping and self._vx == 0.0 and self._wz == 0.0:
@@ -427,6 +432,18 @@ class PathFollower:
             self._stall_ref = (now, pose)
             return False
         return now - ref[0] > cfg.stall_time
+
+    def _stuck(self, pose: Pose2D, now: float) -> bool:
+        """Following for ``stall_time`` plus a half turn without moving ``stall_distance``:
+        turning does not count here, so a base pressed against something beside the
+        corridor (a door jamb on an arc), which turns and pushes by turns, ends BLOCKED."""
+        cfg = self.config
+        ref = self._stuck_ref
+        if (self._state is not FollowState.FOLLOWING or ref is None
+                or math.hypot(pose.x - ref[1].x, pose.y - ref[1].y) > cfg.stall_distance):
+            self._stuck_ref = (now, pose)
+            return False
+        return now - ref[0] > cfg.stall_time + math.pi / cfg.max_angular_speed
 
     def _finish(self, state: FollowState, message: str) -> FollowCommand:
         self._state, self._message = state, message

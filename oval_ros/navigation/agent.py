@@ -141,6 +141,10 @@ _TILTED_SWEEP: tuple[tuple[Action, bool], ...] = (
 )
 
 
+# Continuous mode: a blocked motion marks obstacles this far to each side of the heading too.
+_BUMP_SPREAD = math.radians(45.0)
+
+
 class _BudgetSpentError(Exception):
     """The step budget ran out (unwinds the generator stack to ``run``)."""
 
@@ -479,7 +483,10 @@ class OvalAgent:
                 ended_short = 0
                 continue
             if self._now.collided:
-                self._bump(self._now.x, self._now.y, self._now.yaw)
+                # Blocked or stalled on an arc: what stopped the base may be beside the
+                # heading (a door jamb it rubbed), so the mark spans the front of the base.
+                for side in (-_BUMP_SPREAD, 0.0, _BUMP_SPREAD):
+                    self._bump(self._now.x, self._now.y, self._now.yaw + side)
                 follower.reset()
                 continue
             ended_short += 1
