@@ -342,6 +342,14 @@ class NavigationNode(Node):
         self.get_logger().info(f"goal {runner.goal_id} ({runner.text!r}) done: {outcome}; "
                                f"{runner.steps} steps, {runner.path_length:.2f} m")
 
+    def destroy_node(self) -> None:
+        """Shutdown (Ctrl-C) cancels the base's path in flight: a base left following it
+        would drive on with nobody watching the goal."""
+        with self._lock:
+            if self._motion is not None:
+                self._motion.stop()
+        super().destroy_node()
+
     # -- output -----------------------------------------------------------------------
     def _publish(self, report: GoalReport, goal: _Goal | None = None) -> None:
         """Publish the status (and the markers of a running episode) and, for an action
