@@ -20,9 +20,10 @@ ENDPOINT = VisionEndpointConfig(base_url="http://x", model="m", timeout=5.0)
 
 def test_the_table_is_split_into_runner_and_agent() -> None:
     names = [t.name for t in TUNABLE]
-    assert len(names) == len(set(names)) == 29
+    assert len(names) == len(set(names)) == 30
     assert RUNNER | AGENT == set(names) and not RUNNER & AGENT
-    assert RUNNER == {"sync_timeout", "step_timeout", "query_retry", "action_retry"}
+    assert RUNNER == {"sync_timeout", "step_timeout", "query_retry", "action_retry",
+                      "redecide_period"}
     for t in TUNABLE:
         assert t.description and (t.low is None) == (t.high is None), t.name
         if t.low is not None:
@@ -32,10 +33,16 @@ def test_the_table_is_split_into_runner_and_agent() -> None:
 
 
 def test_runner_config_from_values() -> None:
-    config = runner_config({**DEFAULTS, "step_timeout": 7, "query_retry": 1.5})
+    config = runner_config({**DEFAULTS, "step_timeout": 7, "query_retry": 1.5,
+                            "redecide_period": 1})
     assert (config.sync_timeout, config.step_timeout, config.query_retry,
-            config.action_retry) == (10.0, 7.0, 1.5, 10.0)
+            config.action_retry, config.redecide_period) == (10.0, 7.0, 1.5, 10.0, 1.0)
     assert isinstance(config.step_timeout, float)
+
+
+def test_the_motion_mode_reaches_the_agent() -> None:
+    assert not agent_config(DEFAULTS, False, ENDPOINT).continuous
+    assert agent_config(DEFAULTS, False, ENDPOINT, DEFAULT_ROBOT, True).continuous
 
 
 def test_agent_config_from_values() -> None:
