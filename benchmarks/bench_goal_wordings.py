@@ -51,8 +51,11 @@ def report(name: str, results: list[WordingResult], per_ms: float, quiet: bool) 
     """One configuration's figures on one set (or half)."""
     s = summarise(results)
     print(f"\n== {name}: {s.right}/{s.n} right ({s.right / s.n:.1%}), "
-          f"{s.wrong} wrong category, {s.negatives_matched}/{s.negatives} negatives "
-          f"matched; false matches {s.false_matches}/{s.n + s.negatives} "
+          f"{s.wrong} wrong category, {s.ambiguous} ambiguous ({s.ambiguous_right} with "
+          f"the category among them), {s.n - s.right - s.wrong - s.ambiguous} unresolved, "
+          f"{s.negatives_matched}/{s.negatives} negatives matched "
+          f"({s.negatives_ambiguous} ambiguous); false matches {s.false_matches}/"
+          f"{s.n + s.negatives} "
           f"({s.false_matches / (s.n + s.negatives):.1%}); {per_ms:.2f} ms per wording")
     print("   right by layer: " + ", ".join(f"{k} {v}" for k, v in
                                              sorted(s.right_by_layer.items())))
@@ -64,7 +67,9 @@ def report(name: str, results: list[WordingResult], per_ms: float, quiet: bool) 
                                              and r.verdict == "unresolved"):
                 print(f"   {r.verdict:10s} {r.wording.text!r} ({r.wording.category}, "
                       f"{r.wording.kind}) -> {r.resolved.goal!r} via "
-                      f"{r.resolved.via or '-'}")
+                      f"{r.resolved.via or '-'}"
+                      + (f" among {', '.join(r.resolved.competing)}"
+                         if r.resolved.ambiguous else ""))
 
 
 def main() -> None:

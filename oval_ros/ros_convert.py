@@ -552,7 +552,7 @@ def query_answer(response: QueryMemory.Response | None) -> QueryAnswer:
         return QueryAnswer(False, "memory/query failed without an answer")
     return QueryAnswer(bool(response.success), str(response.message), tuple(response.terms),
                        tuple(response.synonym_sources), tuple(response.modifiers),
-                       bool(response.known))
+                       bool(response.known), tuple(response.competing))
 
 
 def step_answer(response: ExecuteAction.Response | None) -> StepAnswer:

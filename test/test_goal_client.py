@@ -104,6 +104,24 @@ def test_printer_shows_terms_once_they_are_known() -> None:
     assert lines[3].startswith("result: cancelled; 19 steps")
 
 
+def test_printer_names_an_ambiguous_resolution_once() -> None:
+    out = io.StringIO()
+    printer = ProgressPrinter(out)
+    ambiguous = {"terms": ["tv", "screen", "bathtub"], "competing_concepts": ["tv", "bathtub"]}
+    printer.progress(Report.of(feedback(terms=[], term_sources=[])))
+    printer.progress(Report.of(feedback(**ambiguous)))
+    printer.progress(Report.of(feedback(steps=18, **ambiguous)))
+    printer.result(Report.of(SimpleNamespace(outcome="stopped", **ambiguous)))
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 5
+    assert [line.startswith("ambiguous between") for line in lines] == [
+        False, True, False, False, False]
+    assert lines[1].startswith("ambiguous between tv and bathtub: searching for all of them")
+    plain = io.StringIO()
+    ProgressPrinter(plain).progress(Report.of(feedback(competing_concepts=[])))
+    assert "ambiguous" not in plain.getvalue()
+
+
 @pytest.mark.parametrize(("outcome", "interrupted", "code"), [
     ("stopped", False, EXIT_STOPPED), ("stopped", True, EXIT_STOPPED),
     ("cancelled", True, EXIT_INTERRUPTED), ("cancelled", False, EXIT_OTHER),

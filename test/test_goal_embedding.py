@@ -73,7 +73,8 @@ def test_resolver_uses_the_embedding_last_and_reports_an_unavailable_model() -> 
 
 
 def test_memory_labels_similar_to_an_unidentified_goal() -> None:
-    rule = EmbeddingConfig(threshold=0.35, margin=0.1)
+    # No ambiguity bound: the lead alone refuses "daybed" (test_goal_ambiguity.py has it).
+    rule = EmbeddingConfig(threshold=0.35, margin=0.1, ambiguous_margin=0.0)
     resolver = GoalResolver(SynonymProvider(), ConceptMatcher(GROUPS, FakeEmbedder(), rule))
     odd = resolver.resolve("daybed")  # as near the sofas as the beds: no concept
     assert odd.via == "" and "below the rule" in odd.skipped["embedding"]
@@ -86,7 +87,7 @@ def test_memory_labels_similar_to_an_unidentified_goal() -> None:
 
 
 def test_a_search_is_the_resolution_with_the_request_and_the_memory_labels() -> None:
-    rule = EmbeddingConfig(threshold=0.35, margin=0.1)
+    rule = EmbeddingConfig(threshold=0.35, margin=0.1, ambiguous_margin=0.0)
     resolver = GoalResolver(SynonymProvider(), ConceptMatcher(GROUPS, FakeEmbedder(), rule))
     search = resolver.search("a green daybed", ["futon"], ["grey couch", "coffee mug", "cot"])
     assert search.terms[:2] == ("daybed", "futon")

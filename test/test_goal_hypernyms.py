@@ -54,16 +54,27 @@ def test_lexicon_terms_resolve_through_wordnet_without_them(tmp_path: Path) -> N
         assert (found.goal, found.via) == (concept, "wordnet"), (word, found.describe())
 
 
-def test_senses_that_disagree_are_not_picked(tmp_path: Path) -> None:
-    # "commode": a toilet first, then a chiffonier (a chest of drawers): two concepts.
+def test_senses_that_disagree_are_reported_ambiguous(tmp_path: Path) -> None:
+    # "commode": a toilet first, then a chiffonier (a chest of drawers): two concepts, in
+    # sense order; both are searched for, the first sense's first.
     lexicon = tmp_path / "lexicon.yaml"
     lexicon.write_text("toilet: [toilet bowl, can]\ncabinet: [chest of drawers]\n")
-    found = resolver(LexiconLayer(lexicon)).resolve("commode")
-    assert (found.goal, found.via) == ("commode", "")
-    assert found.skipped["wordnet"] == "no concept identified: senses disagree: cabinet, toilet"
+    layers = resolver(LexiconLayer(lexicon))
+    assert layers.hypernyms is not None
+    identified = layers.hypernyms.identify("commode")
+    assert identified.concept == "" and identified.competitors == ("toilet", "cabinet")
+    assert identified.reason == "senses disagree: cabinet, toilet"
+    found = layers.resolve("commode")
+    assert (found.goal, found.via, found.competing) == ("toilet", "wordnet",
+                                                        ("toilet", "cabinet"))
+    assert found.ambiguous and "ambiguous between toilet and cabinet" in found.describe()
+    search = layers.search("commode")
+    assert search.competing == ("toilet", "cabinet")
+    assert search.terms == ("toilet", "toilet bowl", "can", "cabinet", "chest of drawer")
     # With one sense considered, the first decides.
     first = resolver(LexiconLayer(lexicon), wordnet_senses=1).resolve("commode")
-    assert (first.goal, first.via) == ("toilet", "wordnet")
+    assert (first.goal, first.via, first.competing) == ("toilet", "wordnet", ())
+    assert not first.ambiguous
 
 
 def test_a_first_sense_outside_the_household_is_not_overruled(

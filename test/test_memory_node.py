@@ -96,6 +96,13 @@ def test_insert_query_remove_and_restart(
     assert grey.known and list(grey.modifiers) == ["grey"] and grey.terms[0] == "sofa"
     odd = probe.call(query, QueryMemory.Request(goal="zorblax"))
     assert odd.success and not odd.known and list(odd.terms) == ["zorblax"], odd.message
+    # A resolution the evidence does not single out names its competing concepts and
+    # searches for all of them ("tube": the embedding's bathtub, with tv close behind).
+    assert list(found.competing) == [] and list(odd.competing) == []
+    tube = probe.call(query, QueryMemory.Request(goal="tube"))
+    assert tube.success and list(tube.competing) == ["bathtub", "tv"], tube.message
+    assert tube.terms[0] == "bathtub" and "tv" in tube.terms
+    assert "ambiguous between bathtub and tv" in tube.message
     assert not probe.call(query, QueryMemory.Request(goal="cupboard")).entries
     refused = probe.call(query, QueryMemory.Request(goal="   "))
     assert not refused.success and "nothing to search for" in refused.message

@@ -38,6 +38,7 @@ class FakeRunner:
     term_sources: list[str] = field(default_factory=lambda: ["parsed", "lexicon"])
     modifiers: list[str] = field(default_factory=lambda: ["green"])
     known: bool = True
+    competing: list[str] = field(default_factory=list)
     run: FakeRun | None = None
     agent: FakeAgent | None = None
 

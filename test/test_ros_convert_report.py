@@ -24,7 +24,8 @@ from oval_ros.ros_convert import (
 REPORT = GoalReport(state="done", message="found it", outcome="stopped", goal_id="g1",
                     goal="a cup", steps=9, path_length=2.5, candidates_tried=1,
                     frontiers_tried=4, memory_used=True, terms=("cup", "mug"),
-                    term_sources=("parsed", "lexicon"), modifiers=("green",), goal_known=True)
+                    term_sources=("parsed", "lexicon"), modifiers=("green",), goal_known=True,
+                    competing_concepts=("cup", "vase"))
 
 
 def test_state_numbers_are_the_message_constants() -> None:
@@ -45,6 +46,7 @@ def test_every_field_of_the_three_messages_comes_from_the_report() -> None:
     status = report_to_msg(REPORT, NavigationStatus)
     assert (status.state, status.state_name, status.terms) == (
         NavigationStatus.STATE_DONE, "done", ["cup", "mug"])
+    assert status.competing_concepts == ["cup", "vase"]
     result = report_to_msg(REPORT, FindObject.Result)
     assert result.stopped and result.outcome == "stopped" and result.message == "found it"
     feedback = report_to_msg(GoalReport(state="exploring", steps=3), FindObject.Feedback)
@@ -68,9 +70,9 @@ def test_service_answers_for_the_runner() -> None:
     assert query_answer(None) == QueryAnswer(False, "memory/query failed without an answer")
     response = QueryMemory.Response(success=True, message="ok", terms=["cup"],
                                     synonym_sources=["parsed"], modifiers=["green"],
-                                    known=True)
+                                    known=True, competing=["cup", "vase"])
     assert query_answer(response) == QueryAnswer(True, "ok", ("cup",), ("parsed",),
-                                                 ("green",), True)
+                                                 ("green",), True, ("cup", "vase"))
     assert step_answer(None) == StepAnswer(False, "the call failed without an answer")
     step = ExecuteAction.Response(success=True, message="", collided=True,
                                   stamp=Time(sec=2, nanosec=5))

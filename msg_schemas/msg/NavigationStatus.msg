@@ -35,3 +35,6 @@ string[] terms
 string[] term_sources
 string[] modifiers
 bool goal_known
+# An ambiguous resolution's competing concepts (all searched for; a STOP needs the typed
+# goal's own evidence), empty when the goal resolved to one concept.
+string[] competing_concepts

@@ -74,18 +74,28 @@ class EmbeddingConfig:
     # lexicon's terms found left-one-out, 0 % wrong, 0 of 50 negatives accepted.
     threshold: float = 0.60
     margin: float = 0.10
+    # A match at least ``threshold`` similar whose lead over the runner-up is below this
+    # does not single its concept out: the goal is ambiguous between the two. Fitted by
+    # benchmarks/fit_goal_ambiguity.py on the development half of goal_wordings_fresh.yaml
+    # only (fit_ambiguity_margin): its accepted matches led by 0.43, 0.43 and 0.45 when
+    # right and by 0.39 when wrong ("tube": bathtub before tv); the midpoint, rounded.
+    ambiguous_margin: float = 0.41
 
 
 @dataclass(frozen=True)
 class ConceptMatch:
     """The nearest concept (its canonical term), the similarity of its best term, the lead
-    over the next concept, and whether the rule accepts it."""
+    over the next concept, whether the rule accepts it, the next concept ("" when there is
+    none) and whether the lead is too small to single the concept out (``close``: similar
+    enough by the threshold, led by less than ``ambiguous_margin``)."""
 
     concept: str
     term: str
     score: float
     margin: float
     accepted: bool
+    runner_up: str = ""
+    close: bool = False
 
 
 class ConceptMatcher:
@@ -162,8 +172,11 @@ class ConceptMatcher:
         concept, (score, term) = ranked[0]
         margin = score - ranked[1][1][0] if len(ranked) > 1 else score
         cfg = self.config
+        runner_up = ranked[1][0] if len(ranked) > 1 else ""
         return ConceptMatch(concept, term, score, margin,
-                            score >= cfg.threshold and margin >= cfg.margin)
+                            score >= cfg.threshold and margin >= cfg.margin, runner_up,
+                            bool(runner_up) and score >= cfg.threshold
+                            and margin < cfg.ambiguous_margin)
 
     def similar_labels(self, phrase: str, labels: Sequence[str]) -> dict[str, float]:
         """Labels at least ``threshold`` similar to ``phrase``, with their similarity."""
@@ -201,6 +214,20 @@ def calibrate(matcher: ConceptMatcher, negatives: Sequence[str],
     if best is None:
         raise ValueError("no threshold/margin keeps false matches within the limit")
     return best[1], rows
+
+
+def fit_ambiguity_margin(accepted: Sequence[tuple[float, bool]]) -> float:
+    """``ambiguous_margin`` from accepted matches (lead, right): the midpoint between the
+    largest lead of a wrong match that is below every right one's lead and the smallest
+    right lead, rounded to 0.01, so that those wrong matches become ambiguous and no right
+    one does (0.0, nothing ambiguous, without such a wrong match)."""
+    right = [m for m, ok in accepted if ok]
+    floor = min(right, default=float("inf"))
+    wrong = [m for m, ok in accepted if not ok and m < floor]
+    if not wrong:
+        return 0.0
+    top = max(wrong)
+    return round(0.5 * (top + floor), 2) if right else round(top + 0.01, 2)
 
 
 

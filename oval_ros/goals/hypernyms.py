@@ -33,10 +33,13 @@ _PROPAGATION_LINKS = 2  # how far above an anchor a term's other sense still cou
 @dataclass(frozen=True)
 class Identification:
     """``concept``: the lexicon concept's canonical term, "" when none was singled out;
-    ``reason``: why not (names the competing concepts when senses disagree)."""
+    ``reason``: why not (names the competing concepts when senses disagree);
+    ``competitors``: when senses disagree, their concepts in sense order (the first
+    sense's first), else empty."""
 
     concept: str
     reason: str = ""
+    competitors: tuple[str, ...] = ()
 
 
 class HypernymConcepts:
@@ -104,13 +107,14 @@ class HypernymConcepts:
         senses = self.wordnet.senses(word)
         if not senses:
             return Identification("", "not a WordNet noun")
-        first, *others = [self.sense_concepts(s) for s in self.considered(senses)]
-        found = first.union(*others)
+        per_sense = [self.sense_concepts(s) for s in self.considered(senses)]
+        first, found = per_sense[0], set().union(*per_sense)
         if found and not first:
             return Identification("", f"its first sense reaches no concept (later senses: "
                                       f"{', '.join(sorted(found))})")
         if len(found) == 1:
             return Identification(found.pop())
         if found:
-            return Identification("", f"senses disagree: {', '.join(sorted(found))}")
+            ordered = tuple(dict.fromkeys(c for cs in per_sense for c in sorted(cs)))
+            return Identification("", f"senses disagree: {', '.join(sorted(found))}", ordered)
         return Identification("", f"no lexicon concept within {self.depth} hypernym links")

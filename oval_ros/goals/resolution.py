@@ -14,6 +14,15 @@ lexicon concept by the first of these that answers (``via``):
 4. ``embedding``: the head phrase's nearest concept by text embedding, when the calibrated
    rule accepts it (:mod:`oval_ros.goals.embedding`).
 
+A resolution the evidence does not single out is **ambiguous** (``competing``: the
+concepts, in order of evidence): WordNet senses that disagree (the first sense's concept
+first); an embedding match, accepted or refused only for its lead, whose runner-up is
+within ``ambiguous_margin`` (the two); a phrase nearest one concept whose head, near
+enough by the threshold, is nearest another (the phrase's, then the head's). The goal is
+then the first concept and :meth:`GoalResolver.search` searches for every competing
+concept's terms, so the robot looks for all candidates; verification asks for the typed
+goal's own evidence (:mod:`oval_ros.navigation.verification`).
+
 The result is a :class:`ResolvedGoal`: the goal every component searches for (the
 concept's canonical term, so "WC", "lavatory", "toliet" and "toilet" are one goal, and the
 co-occurrence term o_s, the memory query, verification and the status all see "toilet"),
@@ -42,7 +51,9 @@ class ResolvedGoal:
     ``synonyms``: the other terms, fixed order; ``sources``: term -> layer; ``known``:
     some layer knew the head; ``skipped``: layer -> why it did not answer; ``via``: the
     layer that identified the concept ("" when none did); ``corrected``: the head after
-    spelling correction (or the embedding's nearest term), "" when unchanged."""
+    spelling correction (or the embedding's nearest term), "" when unchanged;
+    ``competing``: the concepts that competed, in order of evidence, empty when the
+    evidence singled one out (module docstring)."""
 
     parsed: ParsedGoal
     goal: str
@@ -52,6 +63,12 @@ class ResolvedGoal:
     skipped: dict[str, str] = field(default_factory=dict)
     via: str = ""
     corrected: str = ""
+    competing: tuple[str, ...] = ()
+
+    @property
+    def ambiguous(self) -> bool:
+        """Whether the evidence left several concepts (``competing``)."""
+        return len(self.competing) > 1
 
     @property
     def terms(self) -> tuple[str, ...]:
@@ -72,6 +89,9 @@ class ResolvedGoal:
         text = (f"{self.parsed.text!r} -> {self.goal!r}" + (how + ")" if self.via else "")
                 + (f" (modifiers {', '.join(self.modifiers)})" if self.modifiers else "")
                 + f", {len(self.synonyms)} synonyms from {', '.join(layers)}")
+        if self.ambiguous:
+            text += (f"; ambiguous between {', '.join(self.competing[:-1])} and "
+                     f"{self.competing[-1]}: all are searched for")
         return text if self.known else text + "; unknown to every layer: searched as typed"
 
 
@@ -98,6 +118,11 @@ class GoalSearch:
     def known(self) -> bool:
         """Whether some layer knew the goal (an unknown one is searched for as typed)."""
         return self.resolved.known
+
+    @property
+    def competing(self) -> tuple[str, ...]:
+        """The concepts the resolution could not choose between (empty: it chose)."""
+        return self.resolved.competing
 
     def describe(self) -> str:
         """The resolution's one line (:meth:`ResolvedGoal.describe`)."""
@@ -156,15 +181,19 @@ class GoalResolver:
         expansion = self.provider.expand(parsed.head)
         group = lexicon.group(parsed.head) if via else ()
         skipped = dict(expansion.skipped)
+        competing: tuple[str, ...] = ()
         if not group and self.hypernyms is not None and "wordnet" in expansion.layers:
             found = self.hypernyms.identify(parsed.head)
-            if found.concept:
-                group, via = lexicon.group(found.concept), "wordnet"
+            if found.concept or found.competitors:
+                competing = found.competitors
+                group = lexicon.group(found.concept or competing[0])
+                via = "wordnet"
             else:
                 skipped["wordnet"] = f"no concept identified: {found.reason}"
         if not group and self.concepts is not None:
-            match = self._embedding_match(" ".join(parsed.words), skipped)
-            if match is not None:
+            matched = self._embedding_match(" ".join(parsed.words), skipped)
+            if matched is not None:
+                match, competing = matched
                 group, via, corrected = lexicon.group(match.concept), "embedding", match.term
         goal = group[0] if group else expansion.goal
         ordered = [*group] if group else [expansion.goal]
@@ -179,15 +208,19 @@ class GoalResolver:
                 sources[term] = expansion.sources.get(term, PARSED)
         synonyms = tuple(t for t in ordered if t != goal)
         known = bool(group) or bool(expansion.layers)
-        return ResolvedGoal(parsed, goal, synonyms, sources, known, skipped, via, corrected)
+        return ResolvedGoal(parsed, goal, synonyms, sources, known, skipped, via, corrected,
+                            competing)
 
     def search(self, text: str, requested: Sequence[str] = (),
                labels: Sequence[str] = ()) -> GoalSearch:
         """``text`` resolved once, with the ``requested`` synonyms and those of the memory's
-        ``labels`` the embedding finds similar (:meth:`similar_labels`) as further terms."""
+        ``labels`` the embedding finds similar (:meth:`similar_labels`) as further terms;
+        an ambiguous goal's competing concepts' terms follow its own."""
         resolved = self.resolve(text)
         if not resolved.goal:
             return GoalSearch(resolved, (), ())
+        lexicon = self.provider.lexicon
+        rivals = [t for c in resolved.competing[1:] for t in lexicon.group(c)]
         similar = self.similar_labels(resolved, list(labels))
         sources = [*dict.fromkeys(resolved.sources.values()),
                    *(f"{layer} skipped: {why}" for layer, why in resolved.skipped.items())]
@@ -195,27 +228,36 @@ class GoalResolver:
             sources.append("request")
         if similar:
             sources.append(f"embedding: {len(similar)} similar memory labels")
-        return GoalSearch(resolved, (*resolved.terms, *requested, *similar), tuple(sources))
+        terms = dict.fromkeys((*resolved.terms, *rivals, *requested, *similar))
+        return GoalSearch(resolved, tuple(terms), tuple(sources))
 
-    def _embedding_match(self, phrase: str, skipped: dict[str, str]) -> ConceptMatch | None:
+    def _embedding_match(self, phrase: str, skipped: dict[str, str]
+                         ) -> tuple[ConceptMatch, tuple[str, ...]] | None:
+        """The phrase's concept match and the concepts competing with it (empty when it
+        stands alone), or None (why in ``skipped``)."""
         assert self.concepts is not None
         try:
             match = self.concepts.nearest(phrase)
         except EmbeddingUnavailableError as exc:
             skipped[self.concepts.name] = str(exc)
             return None
-        if not match.accepted:
+        if not (match.accepted or match.close):
             skipped[self.concepts.name] = (f"nearest {match.concept!r} at {match.score:.2f} "
                                            f"(lead {match.margin:.2f}) is below the rule")
             return None
         # The head decides what the object is: modifiers alone cannot make a
-        # "refrigerator magnet" a fridge.
+        # "refrigerator magnet" a fridge; a head near a concept of its own competes.
         head = phrase.split()[-1]
-        if head != phrase and self.concepts.nearest(head).concept != match.concept:
-            skipped[self.concepts.name] = (f"the phrase is nearest {match.concept!r} but its "
-                                           f"head {head!r} is not")
-            return None
-        return match
+        if head != phrase:
+            own = self.concepts.nearest(head)
+            if own.concept != match.concept:
+                if own.score >= self.concepts.config.threshold:
+                    return match, (match.concept, own.concept)
+                skipped[self.concepts.name] = (f"the phrase is nearest {match.concept!r} but "
+                                               f"its head {head!r} is not")
+                return None
+        # Accepted or refused only for its lead, a close runner-up is as likely.
+        return match, (match.concept, match.runner_up) if match.close else ()
 
     def similar_labels(self, resolved: ResolvedGoal, labels: list[str]) -> list[str]:
         """For a goal no layer identified with a concept: the ``labels`` (a memory's) the

@@ -3,8 +3,10 @@
 The set (``oval_ros/data/goal_wordings.yaml``, format in its header) holds wordings of the
 simulator's categories and negatives that name none. A wording is *right* when the resolver
 identifies the category's lexicon concept, *wrong* (a false match) when it identifies
-another one or identifies a negative with any concept, *unresolved* when no layer
-identifies a concept (the goal is then searched for as typed).
+another one or identifies a negative with any concept, *ambiguous* when the resolution
+names several competing concepts (all are searched for; see
+:mod:`oval_ros.goals.resolution`), *unresolved* when no layer identifies a concept (the goal
+is then searched for as typed).
 """
 
 from __future__ import annotations
@@ -53,7 +55,8 @@ def load_wordings(path: Path = DEFAULT_WORDINGS, split: str | None = None) -> li
 
 @dataclass(frozen=True)
 class WordingResult:
-    """One wording's resolution and its verdict: "right", "wrong" or "unresolved"."""
+    """One wording's resolution and its verdict: "right", "wrong", "ambiguous" or
+    "unresolved"."""
 
     wording: Wording
     resolved: ResolvedGoal
@@ -65,6 +68,8 @@ def judge(resolver: GoalResolver, wording: Wording) -> WordingResult:
     resolved = resolver.resolve(wording.text)
     if not resolved.via:
         return WordingResult(wording, resolved, "unresolved")
+    if resolved.ambiguous:
+        return WordingResult(wording, resolved, "ambiguous")
     if wording.category is None:
         return WordingResult(wording, resolved, "wrong")
     lexicon = resolver.provider.lexicon
@@ -75,7 +80,9 @@ def judge(resolver: GoalResolver, wording: Wording) -> WordingResult:
 
 @dataclass(frozen=True)
 class WordingSummary:
-    """Shares over the category wordings (negatives only count as false matches)."""
+    """Shares over the category wordings (negatives only count as false matches);
+    ``ambiguous``: wordings resolved as ambiguous, ``ambiguous_right`` those of them whose
+    category is among the competing concepts, ``negatives_ambiguous`` the negatives."""
 
     n: int
     right: int
@@ -84,11 +91,15 @@ class WordingSummary:
     negatives_matched: int
     right_by_layer: dict[str, int]
     right_by_kind: dict[str, tuple[int, int]]
+    ambiguous: int = 0
+    ambiguous_right: int = 0
+    negatives_ambiguous: int = 0
 
     @property
     def false_matches(self) -> int:
-        """Wordings resolved to a wrong category plus negatives resolved to any."""
-        return self.wrong + self.negatives_matched
+        """Wordings resolved to a wrong category plus negatives resolved to any (or
+        found ambiguous between some)."""
+        return self.wrong + self.negatives_matched + self.negatives_ambiguous
 
 
 def summarise(results: Sequence[WordingResult]) -> WordingSummary:
@@ -105,7 +116,11 @@ def summarise(results: Sequence[WordingResult]) -> WordingSummary:
         sum(r.verdict == "wrong" for r in positives), len(negatives),
         sum(r.verdict == "wrong" for r in negatives),
         dict(Counter(r.resolved.via for r in positives if r.verdict == "right")),
-        {k: (v[0], v[1]) for k, v in sorted(kinds.items())})
+        {k: (v[0], v[1]) for k, v in sorted(kinds.items())},
+        sum(r.verdict == "ambiguous" for r in positives),
+        sum(r.verdict == "ambiguous" and normalise_label(str(r.wording.category))
+            in r.resolved.competing for r in positives),
+        sum(r.verdict == "ambiguous" for r in negatives))
 
 
 def wording_for(category: str, wordings: Sequence[Wording], rng: random.Random) -> str:

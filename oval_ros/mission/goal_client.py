@@ -106,6 +106,7 @@ class Report:
     terms: list[str] = field(default_factory=list)
     term_sources: list[str] = field(default_factory=list)
     goal_known: bool = False
+    competing_concepts: list[str] = field(default_factory=list)
     outcome: str = ""
     message: str = ""
     memory_used: bool = False
@@ -123,6 +124,7 @@ class Report:
             terms=[str(t) for t in getattr(msg, "terms", [])],
             term_sources=[str(s) for s in getattr(msg, "term_sources", [])],
             goal_known=bool(getattr(msg, "goal_known", False)),
+            competing_concepts=[str(c) for c in getattr(msg, "competing_concepts", [])],
             outcome=str(getattr(msg, "outcome", "")),
             message=str(getattr(msg, "message", "")),
             memory_used=bool(getattr(msg, "memory_used", False)),
@@ -136,6 +138,15 @@ def format_terms(report: Report) -> str:
     if not report.goal_known:
         return f"{text} (unknown to every layer: searched for as typed)"
     return f"{text} ({'; '.join(report.term_sources)})" if report.term_sources else text
+
+
+def format_ambiguity(report: Report) -> str:
+    """The line of an ambiguous resolution ("" when the goal resolved to one concept)."""
+    c = report.competing_concepts
+    if len(c) < 2:
+        return ""
+    return (f"ambiguous between {', '.join(c[:-1])} and {c[-1]}: searching for all of them; "
+            "a STOP needs the goal's own evidence")
 
 
 def format_progress(report: Report, with_terms: bool) -> str:
@@ -172,21 +183,30 @@ def exit_code(outcome: str, interrupted: bool) -> int:
 
 class ProgressPrinter:
     """Prints one line per report; the resolved terms once, on the first line that has
-    them (they do not change during a goal)."""
+    them (they do not change during a goal), and an ambiguous resolution's line once."""
 
     def __init__(self, out: TextIO) -> None:
         self._out = out
         self._terms_shown = False
+        self._ambiguity_shown = False
 
     def progress(self, report: Report) -> None:
         """A progress line for a feedback / status."""
         show = not self._terms_shown and bool(report.terms)
         self._terms_shown |= show
+        self._ambiguity(report)
         print(format_progress(report, show), file=self._out, flush=True)
 
     def result(self, report: Report) -> None:
         """The result line."""
+        self._ambiguity(report)
         print(format_result(report), file=self._out, flush=True)
+
+    def _ambiguity(self, report: Report) -> None:
+        line = "" if self._ambiguity_shown else format_ambiguity(report)
+        if line:
+            self._ambiguity_shown = True
+            print(line, file=self._out, flush=True)
 
 
 # -- the ROS side -------------------------------------------------------------------------

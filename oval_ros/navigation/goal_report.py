@@ -65,6 +65,9 @@ class RunnerView(Protocol):
     def known(self) -> bool: ...
 
     @property
+    def competing(self) -> list[str]: ...
+
+    @property
     def run(self) -> RunView | None: ...
 
     @property
@@ -89,6 +92,7 @@ class GoalReport:
     term_sources: tuple[str, ...] = ()
     modifiers: tuple[str, ...] = ()
     goal_known: bool = False
+    competing_concepts: tuple[str, ...] = ()  # an ambiguous resolution's, else empty
     # While the agent's episode runs: its current target and path (the markers); the path
     # is None otherwise.
     target: Target | None = None
@@ -131,4 +135,5 @@ def report_of(runner: RunnerView, message: str = "", outcome: str = "") -> GoalR
         path_length=float(runner.path_length), candidates_tried=candidates,
         frontiers_tried=frontiers, memory_used=memory_used, terms=tuple(runner.terms),
         term_sources=tuple(runner.term_sources), modifiers=tuple(runner.modifiers),
-        goal_known=runner.known, target=target, path=path)
+        goal_known=runner.known, competing_concepts=tuple(runner.competing), target=target,
+        path=path)

@@ -384,7 +384,8 @@ class GoalOutcome(Enum):
 class QueryAnswer:
     """The memory's answer to the goal query: the goal's one resolution as searched for
     (its terms, resolved goal first; the layers that supplied them; its modifiers, kept as
-    preferences; whether any layer knew the goal), which the run and the status use whole."""
+    preferences; whether any layer knew the goal; the concepts an ambiguous resolution
+    could not choose between), which the run and the status use whole."""
 
     success: bool
     message: str
@@ -392,6 +393,7 @@ class QueryAnswer:
     term_sources: tuple[str, ...] = ()
     modifiers: tuple[str, ...] = ()
     known: bool = False
+    competing: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -491,6 +493,7 @@ class GoalRunner:
         self.term_sources: list[str] = []
         self.modifiers: list[str] = []
         self.known = False
+        self.competing: list[str] = []
         self.outcome: GoalOutcome | None = None
         self.message = ""
         self._phase = _Phase.WAITING_FOR_QUERY_SERVICE
@@ -633,6 +636,7 @@ class GoalRunner:
         self._reporter.info(f"goal {self.goal_id}: {answer.message}")
         self.terms, self.term_sources = list(answer.terms), list(answer.term_sources)
         self.modifiers, self.known = list(answer.modifiers), answer.known
+        self.competing = list(answer.competing)
         if not self.known:
             self._reporter.warn(f"goal {self.goal_id} {self.text!r} is unknown to every "
                                 "synonym layer: searching for it as typed")

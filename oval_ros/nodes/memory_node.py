@@ -418,6 +418,7 @@ class MemoryNode(Node):
         response.terms = list(result.terms)
         response.modifiers = list(search.modifiers)
         response.known = search.known
+        response.competing = list(search.competing)
         response.synonym_sources = list(search.sources)
         response.entries = [entry_to_msg(e, self._bins) for e in result.entries]
         response.message = (f"{search.describe()}; {len(result.entries)} entries for "
