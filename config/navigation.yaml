@@ -54,4 +54,6 @@
     verify_look_down: true        # an entry in none of the views: look again tilted down
     verify_at_candidate: false    # true: phi counts only goal boxes over the candidate
     reapproach_attempts: 0        # an inconclusive verification: again from another side
+    turn_speed: 1.0               # continuous mode: look-arounds and verification turns at most
+                                  # this fast (rad/s; 0 = the base's limit): a frame per 30 deg
     search_unsearched: true       # nothing left: search where the goal could not be seen yet

@@ -130,6 +130,7 @@ def test_a_candidate_is_reached_verified_in_one_turn_and_stopped_at() -> None:
     # a look-around, the trip (one path), facing the cup needs nothing, one verifying turn
     spins = [m.spin for m in base.motions if not m.path]
     assert spins == [pytest.approx(2 * math.pi)] * 2 and base.motions[-1].every_frame
+    assert {m.spin_speed for m in base.motions if not m.path} == {CONTINUOUS.turn_speed}
     assert len([m for m in base.motions if m.path]) == 1
     assert agent.verifications[0].passed
     assert agent.counts == [12]  # a frame near each 30° mark of the turn

@@ -190,6 +190,18 @@ def test_spin_in_place_turns_the_angle(spin: float) -> None:
     assert_within_limits(run)
 
 
+def test_a_spin_speed_caps_the_turn() -> None:
+    follower = PathFollower()
+    model = DiffDriveModel(LATENT, seed=0)
+    follower.start(np.zeros((0, 2)), math.pi, 0.0, spin_speed=0.5)
+    run = drive(follower, model)
+    assert run.final.state is FollowState.ARRIVED
+    assert max(abs(c.wz) for c in run.commands) == pytest.approx(0.5)
+    assert abs(follower.spun - math.pi) <= CFG.yaw_tolerance + 0.05
+    with pytest.raises(ValueError, match="spin_speed"):
+        follower.start(np.zeros((0, 2)), 1.0, 0.0, spin_speed=-1.0)
+
+
 def test_path_then_spin_turns_after_the_end() -> None:
     follower = PathFollower()
     model = DiffDriveModel(LATENT, seed=6)

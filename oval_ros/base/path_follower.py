@@ -169,6 +169,7 @@ class PathFollower:
         self._segment = 0
         self._s = 0.0
         self._spin = 0.0
+        self._spin_speed = 0.0
         self._spun = 0.0
         self._stopping = False
         self._travelled = 0.0
@@ -181,11 +182,14 @@ class PathFollower:
         self._clearance = math.inf
 
     # -- goal -------------------------------------------------------------------------
-    def start(self, points: NDArray[np.floating], spin: float, now: float) -> None:
+    def start(self, points: NDArray[np.floating], spin: float, now: float,
+              spin_speed: float = 0.0) -> None:
         """Begin a goal: follow ``points`` ((N, 2), odom frame; may be empty), then turn
         ``spin`` rad in place (+ = left; 0 = none). While a goal runs this preempts it
         and the limiter starts from the current command. ValueError for a malformed path
-        or non-finite spin / time (the running goal is then untouched)."""
+        or non-finite spin / time (the running goal is then untouched). ``spin_speed``
+        caps the turn's yaw rate (rad/s; 0 = max_angular_speed): a camera and a detector
+        that must see every 30° of a look-around need a slower turn than the base can."""
         path = np.asarray(points, dtype=np.float64)
         if path.size == 0:
             path = np.zeros((0, 2))
@@ -193,6 +197,8 @@ class PathFollower:
             raise ValueError(f"path points must be of shape (N, 2), got {path.shape}")
         if not (np.all(np.isfinite(path)) and math.isfinite(spin) and math.isfinite(now)):
             raise ValueError("path points, spin and time must be finite")
+        if not (math.isfinite(spin_speed) and spin_speed >= 0.0):
+            raise ValueError(f"spin_speed must be >= 0 rad/s, got {spin_speed}")
         if len(path) > 1:
             keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1)
                                    > MIN_SEGMENT])
@@ -210,6 +216,7 @@ class PathFollower:
         self._segment = 0
         self._s = 0.0
         self._spin, self._spun = float(spin), 0.0
+        self._spin_speed = float(spin_speed)
         self._stopping = False
         self._travelled = 0.0
         self._t_start = self._t_last = now
@@ -376,7 +383,11 @@ class PathFollower:
         if abs(left) <= self.config.yaw_tolerance:
             self._stopping = True
             return 0.0, 0.0
-        return 0.0, self._turn_rate(left)
+        rate = self._turn_rate(left)
+        if self._spin_speed > 0.0:
+            rate = math.copysign(min(abs(rate), max(self._spin_speed,
+                                                    self.config.min_angular_speed)), rate)
+        return 0.0, rate
 
     def _turn_rate(self, error: float) -> float:
         """Yaw rate towards ``error`` (rad): decelerating so as to stop on it."""

@@ -110,7 +110,9 @@ class AgentConfig:
     is rejected; 0 by default: it never fired in the 100 episodes of the development seed
     (the runs with and without it were identical).
     ``continuous``: yield :class:`Motion` s for a path follower instead of discrete actions
-    (see the module docstring).
+    (see the module docstring); ``turn_speed``: their look-arounds and verification turns go
+    at most this fast (rad/s; 0: the base's limit), so that the camera and the detector see
+    every 30° of them (the discrete mode stops for a frame at each).
     """
 
     max_steps: int = 500
@@ -131,6 +133,7 @@ class AgentConfig:
     reapproach_attempts: int = 0
     reapproach_angle: float = math.radians(135.0)
     continuous: bool = False
+    turn_speed: float = 1.0
 
 
 # The tilted look at an entry the 12 views missed, after the view facing it: a view
@@ -546,7 +549,8 @@ class OvalAgent:
         nearest each 30° mark (a mark no frame came near is left out)."""
         nearest: dict[int, tuple[float, Percept]] = {}
         turned, yaw = 0.0, self._now.yaw
-        motion = Motion(spin=k * TURN_ANGLE_RAD, every_frame=True)
+        motion = Motion(spin=k * TURN_ANGLE_RAD, every_frame=True,
+                        spin_speed=self.config.turn_speed)
         while True:
             yield from self._move(motion)
             p = self._now
@@ -656,7 +660,7 @@ class OvalAgent:
 
     def _spin(self, angle: float) -> Steps:
         """Continuous mode: turn ``angle`` in place, re-deciding nothing until it ends."""
-        yield from self._drive(Motion(spin=angle))
+        yield from self._drive(Motion(spin=angle, spin_speed=self.config.turn_speed))
 
     def _drive(self, motion: Motion) -> Steps:
         """Continuous mode: one motion until the base has finished it."""

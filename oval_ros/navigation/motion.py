@@ -27,14 +27,18 @@ DECISION_COST = 0.1
 @dataclass(frozen=True)
 class Motion:
     """Follow ``path`` (map-frame waypoints (x, y), m; empty: stay), then turn ``spin`` rad in
-    place (+ = left; may exceed a half turn); ``every_frame``: the agent wants a percept of
-    every camera frame while it runs (verification's views), not one per re-decision."""
+    place (+ = left; may exceed a half turn) at most ``spin_speed`` rad/s (0: the base's
+    limit); ``every_frame``: the agent wants a percept of every camera frame while it runs
+    (verification's views), not one per re-decision."""
 
     path: tuple[tuple[float, float], ...] = ()
     spin: float = 0.0
     every_frame: bool = False
+    spin_speed: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.spin_speed) and self.spin_speed >= 0.0):
+            raise ValueError("a motion's spin_speed must be >= 0")
         if not math.isfinite(self.spin) or not all(
                 math.isfinite(v) for point in self.path for v in point):
             raise ValueError("a motion's path and spin must be finite")

@@ -70,6 +70,9 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      "(false: anywhere in the 360-degree views)", None, None),
     ("reapproach_attempts", 0, "an inconclusive verification (the entry in none of the "
      "views, or weak evidence over it) is repeated from another side this often", 0, 5),
+    ("turn_speed", 1.0, "continuous mode: look-arounds and verification turns go at most "
+     "this fast (rad/s; 0 = the base's limit), so the camera and detector see every 30 "
+     "degrees", 0.0, 10.0),
     ("search_unsearched", True, "with no frontier and no candidate left, look around from "
      "viewpoints over explored space not yet seen closely enough for the goal's size, "
      "before walking at random", None, None),
@@ -108,6 +111,7 @@ def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
         frontier_policy=FrontierPolicy(v["frontier_policy"]), scoring=scoring,
         use_verification=v["use_verification"], search_unsearched=v["search_unsearched"],
         reapproach_attempts=v["reapproach_attempts"], continuous=continuous,
+        turn_speed=float(v["turn_speed"]),
         verification=VerificationConfig(
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
             look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,

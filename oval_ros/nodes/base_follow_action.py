@@ -114,6 +114,7 @@ class FollowGoal:
 
     points: FloatArray
     spin: float
+    spin_speed: float = 0.0
 
 
 class Phase(Enum):
@@ -180,6 +181,8 @@ class FollowPathAction:
         else:
             if not (math.isfinite(request.spin) and abs(request.spin) <= MAX_SPIN):
                 reason, why = "bad_spin", f"spin {request.spin} rad (|spin| <= {MAX_SPIN:.1f})"
+            elif not (math.isfinite(request.spin_speed) and request.spin_speed >= 0.0):
+                reason, why = "bad_spin", f"spin_speed {request.spin_speed} rad/s (>= 0)"
             elif self._io.busy():
                 reason, why = "follow_busy", "busy: a discrete action is running"
             elif not self._io.odom():
@@ -188,7 +191,7 @@ class FollowPathAction:
             self._drops.drop(reason, f"follow_path goal rejected: {why}")
             self._node.get_logger().warn(f"follow_path goal rejected: {why}")
             return None
-        return FollowGoal(points, float(request.spin))
+        return FollowGoal(points, float(request.spin), float(request.spin_speed))
 
     def _attach(self, goal: FollowGoal, handle: ServerGoalHandle) -> Future:
         now = self._io.now()
@@ -196,7 +199,7 @@ class FollowPathAction:
         if previous is not None:
             self._complete(previous, FollowPath.Result.PREEMPTED, "preempted by a new goal")
         self.follower.config = self.config
-        self.follower.start(goal.points, goal.spin, now)
+        self.follower.start(goal.points, goal.spin, now, goal.spin_speed)
         job = Job(handle, Future(executor=self._node.executor), Phase.DRIVING, now)
         self._job = job
         return job.future

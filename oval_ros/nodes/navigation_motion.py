@@ -74,7 +74,8 @@ class MotionLink:
             runner.on_motion_answer(MotionAnswer(False, f"{self._action} is not available"))
             return
         header = Header(stamp=rc.ns_to_stamp(stamp), frame_id=self._odom_frame)
-        goal = FollowPath.Goal(path=rc.points_to_path(in_odom, header), spin=motion.spin)
+        goal = FollowPath.Goal(path=rc.points_to_path(in_odom, header), spin=motion.spin,
+                               spin_speed=motion.spin_speed)
         self._sent += 1
         self._current = self._sent
         future = self._client.send_goal_async(goal)
