@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenarios", default=",".join(SCENARIOS),
                    help=f"comma list of {', '.join(SCENARIOS)}")
+    p.add_argument("--modes", default="discrete,continuous",
+                   help="comma list of discrete, continuous (one alone: no ratio)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resolution", default="320x240")
     p.add_argument("--max-steps", type=int, default=500)
@@ -58,6 +60,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="keep each run's report folder here (default: a temporary folder)")
     args = p.parse_args(argv)
     names = [n.strip() for n in args.scenarios.split(",") if n.strip()]
+    modes = {m.strip() for m in args.modes.split(",") if m.strip()}
+    if not modes or modes - {"discrete", "continuous"}:
+        p.error(f"--modes: discrete and/or continuous, got {args.modes!r}")
     unknown = sorted(set(names) - set(SCENARIOS))
     if unknown:
         p.error(f"unknown scenarios {unknown}")
@@ -76,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
             pair = []
             for m, (mode, extra) in enumerate((("discrete", []), ("continuous",
                                                                   ["--continuous"]))):
+                if mode not in modes:
+                    continue
                 label = f"{name} {mode}"
                 run = run_mission(label.replace(" ", "_"), ["--rehearsal", "--detector-latency",
                                   f"{args.detector_latency:g}", *extra], mission, work,
@@ -93,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
             lines += ["", f"## {name} (world {world})", "", *table(pair, goal_list),
                       "", "contacts with obstacles: " + ", ".join(
                           f"{r['mode']} {r['contacts']}" for r in pair)]
+            if len(pair) < 2:
+                continue
             t_discrete, t_continuous = totals(pair[0])[4], totals(pair[1])[4]
             if t_continuous > 0:
                 lines.append(f"\nwall-clock time per goal, discrete / continuous: "
