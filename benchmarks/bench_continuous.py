@@ -16,7 +16,6 @@ a test (run it by hand; about 40 minutes on 2 cores):
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -24,7 +23,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from bench_rehearsal import cpu_model, run_mission, table, totals
+from bench_rehearsal import cpu_model, run_mission, table, totals, write_runs
 
 from oval_ros.mission.cli import DEFAULT_GOALS
 
@@ -107,10 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                 lines.append(f"\nwall-clock time per goal, discrete / continuous: "
                              f"{t_discrete / t_continuous:.1f}x")
     print("\n".join(lines))
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"machine": cpu_model(), "cpus": os.cpu_count(),
-                                         "runs": runs}, indent=1) + "\n")
+    write_runs(args.json, runs)
     return 0 if all(r["exit_code"] == 0 for r in runs) else 1
 
 

@@ -90,6 +90,14 @@ def table(runs: list[dict[str, Any]], goals: list[str]) -> list[str]:
     return lines
 
 
+def write_runs(path: Path | None, runs: list[dict[str, Any]]) -> None:
+    """Every run's summary, with the machine, as JSON at ``path`` (None: nowhere)."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"machine": cpu_model(), "cpus": os.cpu_count(),
+                                    "runs": runs}, indent=1) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the stepped mission and one rehearsal per latency; 0 when all ran to the end."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -129,10 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             if "tail" in run:
                 print(run["tail"])
     print("\n".join(table(runs, goals)))
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"machine": cpu_model(), "cpus": os.cpu_count(),
-                                         "runs": runs}, indent=1) + "\n")
+    write_runs(args.json, runs)
     return 0 if all(r["exit_code"] == 0 for r in runs) else 1
 
 
