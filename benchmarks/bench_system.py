@@ -576,6 +576,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="keep the nodes' logs and database (else removed after a good run)")
     args = p.parse_args(argv)
     args.rehearsal = False  # the stepped graph: the one the in-process harness mirrors
+    args.continuous = False
     goals = args.goals or (",".join(DEFAULT_GOALS.split(",")[:QUICK_GOALS]) if args.quick
                            else DEFAULT_GOALS)
     args.goal_list = [g.strip() for g in goals.split(",") if g.strip()]

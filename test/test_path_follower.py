@@ -14,10 +14,10 @@ from numpy.typing import NDArray
 from oval_ros.base import Box, CorridorConfig, DiffDriveConfig, DiffDriveModel, render_depth
 from oval_ros.base.clearance import forward_clearance
 from oval_ros.base.controller import Pose2D
-from oval_ros.base.path_follower import FollowCommand, FollowerConfig, FollowState, PathFollower
+from oval_ros.base.path_follower import FollowCommand, FollowState, PurePursuit, PursuitConfig
 from oval_ros.robot import DEFAULT_ROBOT
 
-CFG = FollowerConfig()
+CFG = PursuitConfig()
 PERIOD = 0.05  # s: the node's default control rate, 20 Hz
 LATENT = DiffDriveConfig(latency_ticks=3, time_constant=0.12, velocity_noise=0.05,
                          scale_error_std=0.05, curvature_std=0.2)
@@ -39,7 +39,7 @@ class Run:
 
 
 def drive(
-    follower: PathFollower,
+    follower: PurePursuit,
     model: DiffDriveModel,
     now: float = 0.0,
     horizon: float = 40.0,
@@ -73,7 +73,7 @@ def cross_track(path: NDArray[np.float64], pose: Pose2D) -> float:
     return best
 
 
-def assert_within_limits(run: Run, cfg: FollowerConfig = CFG) -> None:
+def assert_within_limits(run: Run, cfg: PursuitConfig = CFG) -> None:
     """Every command within the speed limits, every change within accel * dt."""
     tol = 1e-9
     previous = FollowCommand(0.0, 0.0, FollowState.IDLE)
@@ -90,7 +90,7 @@ def assert_within_limits(run: Run, cfg: FollowerConfig = CFG) -> None:
 def test_tracks_the_path_and_ends_within_goal_tolerance(
     name: str, path: NDArray[np.float64], seed: int
 ) -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=seed)
     follower.start(path, 0.0, 0.0)
     run = drive(follower, model)
@@ -109,9 +109,9 @@ def test_tracks_the_path_and_ends_within_goal_tolerance(
 def test_never_exceeds_the_limits_of_a_quick_robot() -> None:
     """Limits other than the defaults are obeyed too (a start behind the robot: it turns
     in place first)."""
-    cfg = FollowerConfig(max_linear_speed=0.8, max_angular_speed=3.0, linear_accel=4.0,
+    cfg = PursuitConfig(max_linear_speed=0.8, max_angular_speed=3.0, linear_accel=4.0,
                          angular_accel=15.0)
-    follower = PathFollower(cfg)
+    follower = PurePursuit(cfg)
     model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, math.pi), seed=3)
     follower.start(L_PATH, 0.0, 0.0)
     run = drive(follower, model)
@@ -124,7 +124,7 @@ def test_decelerates_and_stops_before_a_box() -> None:
     """A wall 2 m ahead across a 4 m path, seen through the depth camera: the base slows,
     stops short of it without touching, and ends BLOCKED."""
     wall_x = 2.0
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=1)
 
     def sensed(pose: Pose2D) -> float:
@@ -152,7 +152,7 @@ def test_decelerates_and_stops_before_a_box() -> None:
 
 
 def test_preemption_keeps_moving_and_ends_at_the_new_path() -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=2)
     follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
     first = drive(follower, model, until=lambda r: r.poses[-1].x > 1.0)
@@ -175,7 +175,7 @@ def test_preemption_keeps_moving_and_ends_at_the_new_path() -> None:
 
 @pytest.mark.parametrize("spin", [2.0 * math.pi, -math.pi / 2.0])
 def test_spin_in_place_turns_the_angle(spin: float) -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, Pose2D(0.5, -0.5, 3.0), seed=4)
     follower.start(np.zeros((0, 2)), spin, 0.0)
     assert follower.state is FollowState.SPINNING
@@ -191,7 +191,7 @@ def test_spin_in_place_turns_the_angle(spin: float) -> None:
 
 
 def test_a_spin_speed_caps_the_turn() -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, seed=0)
     follower.start(np.zeros((0, 2)), math.pi, 0.0, spin_speed=0.5)
     run = drive(follower, model)
@@ -203,7 +203,7 @@ def test_a_spin_speed_caps_the_turn() -> None:
 
 
 def test_path_then_spin_turns_after_the_end() -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, seed=6)
     follower.start(np.array([[0.0, 0.0], [1.0, 0.0]]), math.pi, 0.0)
     run = drive(follower, model)
@@ -214,7 +214,7 @@ def test_path_then_spin_turns_after_the_end() -> None:
 
 
 def test_cancel_gives_zero_at_once() -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, seed=0)
     follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
     run = drive(follower, model, until=lambda r: r.commands[-1].vx > 0.2)
@@ -225,7 +225,7 @@ def test_cancel_gives_zero_at_once() -> None:
 
 
 def test_timeout_and_stall_end_with_zero() -> None:
-    follower = PathFollower(FollowerConfig(goal_timeout=1.0))
+    follower = PurePursuit(PursuitConfig(goal_timeout=1.0))
     follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
     run = drive(follower, DiffDriveModel(LATENT, seed=0))
     assert run.final.state is FollowState.TIMEOUT and (run.final.vx, run.final.wz) == (0, 0)
@@ -235,7 +235,7 @@ def test_timeout_and_stall_end_with_zero() -> None:
         def step(self, vx: float, wz: float, dt: float) -> Pose2D:
             return self.pose
 
-    follower = PathFollower()
+    follower = PurePursuit()
     follower.start(np.array([[0.0, 0.0], [3.0, 0.0]]), 0.0, 0.0)
     run = drive(follower, Stuck(LATENT))
     assert run.final.state is FollowState.BLOCKED and "no progress" in run.final.message
@@ -246,7 +246,7 @@ def test_timeout_and_stall_end_with_zero() -> None:
 def test_unknown_clearance_stops_forward_motion(bad: float) -> None:
     """NaN or -inf clearance counts as no clearance: the base does not drive forward and
     ends BLOCKED after blocked_time."""
-    follower = PathFollower()
+    follower = PurePursuit()
     follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
     run = drive(follower, DiffDriveModel(LATENT, seed=0), clearance=lambda _: bad)
     assert all(c.vx == 0.0 for c in run.commands)
@@ -257,7 +257,7 @@ def test_unknown_clearance_stops_forward_motion(bad: float) -> None:
 def test_blocked_ahead_with_the_path_bending_away_turns_to_it_and_drives_on() -> None:
     """Stopped before a counter (clearance 0 straight ahead) with a path leaving at ~40°
     to the left: not BLOCKED, the base turns in place to the path and follows it."""
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, Pose2D(0.0, 0.0, 0.0), seed=2)
     follower.start(np.array([[0.0, 0.0], [2.0, 1.7]]), 0.0, 0.0)
     run = drive(follower, model, clearance=lambda p: 0.0 if abs(p.yaw) < math.radians(20)
@@ -279,7 +279,7 @@ def test_turning_and_pushing_against_a_jamb_beside_the_corridor_ends_blocked() -
             self.pose = Pose2D(0.0, 0.0, moved.yaw)  # turns, never leaves the spot
             return self.pose
 
-    follower = PathFollower()
+    follower = PurePursuit()
     model = Jammed(LATENT, seed=0)
     now, ended = 0.0, None
     for k in range(400):
@@ -299,7 +299,7 @@ def test_turning_and_pushing_against_a_jamb_beside_the_corridor_ends_blocked() -
 def test_goals_replacing_each_other_before_an_obstacle_still_end_blocked() -> None:
     """An agent that sends a new path at every frame while the base stands before an
     obstacle must still hear BLOCKED: the blocked time is the base's, not the goal's."""
-    follower = PathFollower()
+    follower = PurePursuit()
     model = DiffDriveModel(LATENT, seed=0)
     now, ended = 0.0, None
     for k in range(100):  # a new goal every 0.2 s, each a little different
@@ -321,7 +321,7 @@ def test_goals_replacing_each_other_before_an_obstacle_still_end_blocked() -> No
 @pytest.mark.parametrize("bad", [Pose2D(math.nan, 0.0, 0.0), Pose2D(0.0, math.inf, 0.0),
                                  Pose2D(0.0, 0.0, math.nan)])
 def test_non_finite_pose_is_refused(bad: Pose2D) -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
     with pytest.raises(ValueError, match="non-finite pose"):
         follower.update(bad, math.inf, 0.05)
@@ -332,7 +332,7 @@ def test_non_finite_pose_is_refused(bad: Pose2D) -> None:
 def test_malformed_paths_are_refused_and_leave_the_goal_running(
     points: NDArray[np.float64]
 ) -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     follower.start(np.array([[0.0, 0.0], [2.0, 0.0]]), 0.0, 0.0)
     with pytest.raises(ValueError):
         follower.start(points, 0.0, 0.1)
@@ -342,7 +342,7 @@ def test_malformed_paths_are_refused_and_leave_the_goal_running(
 
 
 def test_an_empty_path_without_spin_arrives_at_once() -> None:
-    follower = PathFollower()
+    follower = PurePursuit()
     follower.start(np.zeros((0, 2)), 0.0, 0.0)
     command = follower.update(Pose2D(0.0, 0.0, 0.0), math.inf, 0.0)
     assert command.state is FollowState.ARRIVED and (command.vx, command.wz) == (0.0, 0.0)
@@ -355,7 +355,7 @@ def test_an_empty_path_without_spin_arrives_at_once() -> None:
                                              ("rotate_threshold", 4.0)])
 def test_config_validation(name: str, value: float) -> None:
     with pytest.raises(ValueError):
-        FollowerConfig(**{name: value})
+        PursuitConfig(**{name: value})
 
 
 def test_limits_default_to_the_robot_description() -> None:

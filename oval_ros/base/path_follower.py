@@ -1,7 +1,7 @@
 """Continuous path following on a unicycle base: regulated pure pursuit (no ROS).
 
 The continuous mode hands the base a path (points in the odometry frame) and an optional
-turn in place after its end; :class:`PathFollower` turns them into velocity commands,
+turn in place after its end; :class:`PurePursuit` turns them into velocity commands,
 closing the loop on odometry at the control rate.
 
 Pure pursuit steers along the arc through a *carrot*, the point one lookahead distance
@@ -83,8 +83,8 @@ class FollowCommand:
 
 
 @dataclass(frozen=True)
-class FollowerConfig:
-    """Tunables of :class:`PathFollower` (SI units: m, rad, s).
+class PursuitConfig:
+    """Tunables of :class:`PurePursuit` (SI units: m, rad, s).
 
     Args:
         lookahead_time: the lookahead is the speed times this (s) ...
@@ -155,11 +155,11 @@ def _step_towards(previous: float, desired: float, max_change: float) -> float:
     return min(max(desired, previous - max_change), previous + max_change)
 
 
-class PathFollower:
+class PurePursuit:
     """Follows one goal (path, then spin) at a time; :meth:`start`, then :meth:`update`."""
 
-    def __init__(self, config: FollowerConfig | None = None) -> None:
-        self.config = config or FollowerConfig()
+    def __init__(self, config: PursuitConfig | None = None) -> None:
+        self.config = config or PursuitConfig()
         self._state = FollowState.IDLE
         self._message = ""
         self._vx = 0.0

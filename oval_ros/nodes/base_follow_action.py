@@ -1,7 +1,7 @@
 """The ``base_controller/follow_path`` action (``oval_interfaces/action/FollowPath``).
 
 The continuous mode's motion: a path in the odom frame, then a turn in place, followed by
-:class:`oval_ros.base.path_follower.PathFollower` at the base controller's control rate
+:class:`oval_ros.base.path_follower.PurePursuit` at the base controller's control rate
 with its odometry and its depth safety corridor. The node owns the inputs and the
 ``cmd_vel`` publisher; this module owns the goals:
 
@@ -33,7 +33,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from oval_ros.base.controller import ControllerConfig, Pose2D, is_at_rest
-from oval_ros.base.path_follower import FollowerConfig, FollowState, PathFollower
+from oval_ros.base.path_follower import FollowState, PurePursuit, PursuitConfig
 from oval_ros.geometry import FloatArray
 from oval_ros.node_kit.common import DropCounter
 from oval_ros.node_kit.goal_action import End, GoalAction
@@ -44,8 +44,8 @@ PREFIX = "follow_"
 NEXT_GOAL = "applies from the next goal"
 # Largest |spin| of a goal (rad): four turns; more is a unit mistake, not a look-around.
 MAX_SPIN = 8.0 * math.pi
-_F = FollowerConfig()
-# (name, default, description, low, high) of FollowerConfig's runtime fields, declared as
+_F = PursuitConfig()
+# (name, default, description, low, high) of PursuitConfig's runtime fields, declared as
 # follow_<name>; the motion limits are the robot's, safety_distance the controller's.
 FOLLOWER: tuple[tuple[str, float, str, float, float], ...] = (
     ("lookahead_time", _F.lookahead_time, "lookahead = speed times this (s)", 0.05, 10.0),
@@ -80,12 +80,12 @@ FOLLOWER: tuple[tuple[str, float, str, float, float], ...] = (
 NAMES = tuple(PREFIX + name for name, *_ in FOLLOWER)
 
 
-def follower_config(robot: RobotDescription, v: Mapping[str, Any]) -> FollowerConfig:
+def follower_config(robot: RobotDescription, v: Mapping[str, Any]) -> PursuitConfig:
     """The follower's configuration from the node's values (ValueError if they clash)."""
     own = {name: float(v[PREFIX + name]) for name, *_ in FOLLOWER
            if name != "rotate_threshold_deg"}
     limits = robot.limits
-    return FollowerConfig(
+    return PursuitConfig(
         max_linear_speed=limits.max_linear_speed, max_angular_speed=limits.max_angular_speed,
         linear_accel=limits.linear_accel, angular_accel=limits.angular_accel,
         safety_distance=float(v["safety_distance"]),
@@ -117,7 +117,7 @@ class FollowGoal:
     spin_speed: float = 0.0
 
 
-class Phase(Enum):
+class FollowPhase(Enum):
     """Where a goal stands after its acceptance."""
 
     DRIVING = "driving"
@@ -131,7 +131,7 @@ class Job:
 
     handle: ServerGoalHandle
     future: Future
-    phase: Phase
+    phase: FollowPhase
     since: float
     outcome: int = FollowPath.Result.ARRIVED
     message: str = ""
@@ -151,13 +151,13 @@ class FollowPathAction:
     period while no discrete action runs, and :meth:`on_depth` for each depth frame."""
 
     def __init__(self, node: Node, io: BaseIO, drops: DropCounter, odom_frame: str,
-                 config: FollowerConfig, feedback_period: float,
+                 config: PursuitConfig, feedback_period: float,
                  callback_group: CallbackGroup | None = None) -> None:
         self._node, self._io, self._drops = node, io, drops
         self._odom_frame = odom_frame
         self.config = config  # taken when the next goal starts
         self.feedback_period = feedback_period
-        self.follower = PathFollower(config)
+        self.follower = PurePursuit(config)
         self._job: Job | None = None
         self._action = GoalAction(
             node, FollowPath, "base_controller/follow_path", accept=self._accept,
@@ -200,7 +200,7 @@ class FollowPathAction:
             self._complete(previous, FollowPath.Result.PREEMPTED, "preempted by a new goal")
         self.follower.config = self.config
         self.follower.start(goal.points, goal.spin, now, goal.spin_speed)
-        job = Job(handle, Future(executor=self._node.executor), Phase.DRIVING, now)
+        job = Job(handle, Future(executor=self._node.executor), FollowPhase.DRIVING, now)
         self._job = job
         return job.future
 
@@ -238,13 +238,13 @@ class FollowPathAction:
     def on_depth(self, stamp: float, header_stamp: Time) -> None:
         """A depth frame arrived (its stamp in seconds and as a message)."""
         job = self._job
-        if (job is not None and job.phase is Phase.WAITING_FRAME and job.frame_stamp is None
+        if (job is not None and job.phase is FollowPhase.WAITING_FRAME and job.frame_stamp is None
                 and stamp >= job.rest_stamp):
             job.frame_stamp = header_stamp
 
     def _advance(self, job: Job, now: float) -> None:
         config, settle_timeout, frame_timeout = self._io.rest()
-        if job.phase is Phase.DRIVING:
+        if job.phase is FollowPhase.DRIVING:
             samples = self._io.odom()
             if not samples or now - samples[-1][0] > config.odom_timeout:
                 self.follower.cancel()
@@ -261,17 +261,18 @@ class FollowPathAction:
                 return
             outcome = OUTCOMES.get(command.state, FollowPath.Result.FAILED)
             if command.state in (FollowState.ARRIVED, FollowState.BLOCKED):
-                job.phase, job.since = Phase.SETTLING, now
+                job.phase, job.since = FollowPhase.SETTLING, now
                 job.outcome, job.message = outcome, command.message
             else:
                 self._complete(job, outcome, command.message)
             return
         self._io.publish(0.0, 0.0)  # keeps a driver with a command watchdog stopped
-        if job.phase is Phase.SETTLING:
+        if job.phase is FollowPhase.SETTLING:
             samples = self._io.odom()[-16:]
             fresh = bool(samples) and now - samples[-1][0] <= config.odom_timeout
             if fresh and is_at_rest(samples, config):
-                job.phase, job.since, job.rest_stamp = Phase.WAITING_FRAME, now, samples[-1][0]
+                job.phase, job.since = FollowPhase.WAITING_FRAME, now
+                job.rest_stamp = samples[-1][0]
             elif now - job.since > settle_timeout:
                 self._complete(job, FollowPath.Result.FAILED, "the base did not come to "
                                f"rest within {settle_timeout:.1f} s")
