@@ -69,7 +69,8 @@ def test_overrides_set_nested_fields() -> None:
     with pytest.raises(ValueError, match="unknown method"):
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
-    assert len(METHODS) == 14
+    assert method_config("turn-views-only", BASE).system.agent.verification.approach_frames == 0
+    assert len(METHODS) == 15
 
 
 def test_closed_set_labeller_drops_open_vocabulary_labels() -> None:

@@ -111,9 +111,10 @@ class ViewCounting(OvalAgent):
 
     counts: list[int]
 
-    def _judge(self, candidate: Candidate, before: Any, views: Any, images: Any) -> Any:
+    def _judge(self, candidate: Candidate, before: Any, views: Any, images: Any,
+               approach: Any) -> Any:
         self.counts = [*getattr(self, "counts", []), len(views)]
-        return super()._judge(candidate, before, views, images)
+        return super()._judge(candidate, before, views, images, approach)
 
 
 def test_a_candidate_is_reached_verified_in_one_turn_and_stopped_at() -> None:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections import deque
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -522,13 +523,14 @@ class OvalAgent:
         views: list[View] = []
         images: list[NDArray[np.uint8]] = []
         before = self._entry_now(candidate)
+        approach = list(self._recent)  # the frames on the way here, before the turn
         if self.config.continuous:
             yield from self._turning_views(cfg.views, views, images)
         else:
             for _ in range(cfg.views):
                 yield from self._act(Action.TURN_LEFT)
                 self._keep_view(views, images)
-        result = self._judge(candidate, before, views, images)
+        result = self._judge(candidate, before, views, images, approach)
         if not (result.passed or result.seen) and cfg.look_down and not self.config.continuous:
             tilt = self._now.tilt
             yield from self._act(Action.LOOK_DOWN)
@@ -539,7 +541,7 @@ class OvalAgent:
                     if keep:
                         self._keep_view(views, images)
                 yield from self._act(Action.LOOK_UP)
-                result = self._judge(candidate, before, views, images)
+                result = self._judge(candidate, before, views, images, approach)
         self.verifications.append(result)
         return result
 
@@ -579,14 +581,16 @@ class OvalAgent:
         return next((c for c in now if c.id == candidate.id), None)
 
     def _judge(self, candidate: Candidate, before: Candidate | None, views: Sequence[View],
-               images: Sequence[NDArray[np.uint8]]) -> VerificationResult:
-        """Eq. 6 over ``views`` with the entry's C_i now; seen unless the entry is still a
-        candidate with no more observations than ``before``."""
+               images: Sequence[NDArray[np.uint8]], approach: Sequence[View]
+               ) -> VerificationResult:
+        """Eq. 6 over ``views`` (and the ``approach`` frames' boxes over the candidate) with
+        the entry's C_i now; seen unless the entry is still a candidate with no more
+        observations than ``before``."""
         now = self._entry_now(candidate)
         confidence = (now or candidate).confidence
         seen = now is None or before is None or now.observations > before.observations
         return verify(views, self._goal, self._synonyms, confidence, self.config.verification,
-                      self.endpoint, images, seen, candidate.xy)
+                      self.endpoint, images, seen, candidate.xy, approach)
 
     def _planning_map(self) -> ObstacleMap:
         """The view's map, plus the cells where forward moves bumped into something (marked
@@ -629,6 +633,7 @@ class OvalAgent:
         self._plan_cache = None
         self._trajectory: list[tuple[float, float]] = []
         self.verifications = []
+        self._recent: deque[View] = deque(maxlen=self.config.verification.approach_frames)
         self._observe(percept)
         self._in_memory_at_start = {
             c.id for c in self.view.candidates(self._terms, self._preferences)}
@@ -672,6 +677,8 @@ class OvalAgent:
         """Keep the percept; the footprint P_τ gains the position when it changed (a turn in
         place adds nothing, so o_f counts places, not time spent there)."""
         self._percept = percept
+        self._recent.append(View(percept.detections, percept.image_width,
+                                 percept.image_height, (percept.x, percept.y, percept.yaw)))
         self.lifelong.searched.observe(percept.x, percept.y, percept.yaw,
                                        self.view.obstacle_map())
         if not self._trajectory or self._trajectory[-1] != percept.xy:

@@ -68,7 +68,9 @@ class VerificationConfig:
     whether a failed test at an entry in none of the views looks again with the camera
     tilted down (LOOK_DOWN / LOOK_UP: off for a base whose camera cannot tilt), the
     optional endpoint, and whether φ counts only boxes over the candidate (the margin as a
-    fraction of the image width; the camera's field of view and heading on the base)."""
+    fraction of the image width; the camera's field of view and heading on the base), and
+    how many of the frames before the turn (taken within ``approach_range`` metres of the
+    candidate) add their goal boxes over it to φ (0: the turn's views alone)."""
 
     omega: float = 0.5
     threshold: float = 0.4
@@ -80,6 +82,8 @@ class VerificationConfig:
     endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
     phi_at_candidate: bool = False
     candidate_margin: float = 0.08
+    approach_frames: int = 30
+    approach_range: float = 3.0
     hfov: float = DEFAULT_ROBOT.sensor.hfov
     camera_yaw: float = DEFAULT_ROBOT.camera.yaw
 
@@ -189,6 +193,20 @@ def describe(result: VerificationResult) -> str:
     return "; ".join([line, *notes])
 
 
+def approach_evidence(approach: Sequence[View], terms: Sequence[str], at: tuple[float, float],
+                      config: VerificationConfig) -> float:
+    """φ of the frames taken on the way to the candidate: goal boxes over ``at`` in those
+    no farther than ``approach_range`` from it (a view of unknown pose adds nothing)."""
+    near = [v for v in approach if v.pose is not None
+            and math.hypot(v.pose[0] - at[0], v.pose[1] - at[1]) <= config.approach_range]
+    return detection_evidence(near, terms, config.area_ref_fraction, over_point(at, config))
+
+
+def combined_evidence(*phis: float) -> float:
+    """Independent pieces of evidence by noisy-or: 1 − Π (1 − φ_j)."""
+    return 1.0 - math.prod(1.0 - p for p in phis)
+
+
 def verify(
     views: Sequence[View],
     goal: str,
@@ -199,9 +217,11 @@ def verify(
     images: Sequence[NDArray[np.uint8]] = (),
     seen: bool = True,
     at: tuple[float, float] | None = None,
+    approach: Sequence[View] = (),
 ) -> VerificationResult:
     """φ from the endpoint when configured and it answers, else from the detections (over
-    the candidate at ``at`` with ``phi_at_candidate``); then S and the decision
+    the candidate at ``at`` with ``phi_at_candidate``) together with the ``approach``
+    frames' boxes over the candidate (:func:`approach_evidence`); then S and the decision
     (:func:`passes`). ``images`` are the views' RGB frames (endpoint only); ``seen``:
     whether the entry was observed in any of the views (kept in the result)."""
     terms = goal_terms(goal, synonyms)
@@ -221,6 +241,8 @@ def verify(
         strict = config.phi_at_candidate or not seen
         over = over_point(at, config) if strict and at is not None else None
         phi = detection_evidence(views, terms, config.area_ref_fraction, over)
+        if approach and at is not None:
+            phi = combined_evidence(phi, approach_evidence(approach, terms, at, config))
     score = verification_score(phi, confidence, config.omega)
     return VerificationResult(phi, source, score, passes(phi, score, config), confidence, note,
                               seen)
