@@ -32,10 +32,11 @@ from __future__ import annotations
 import os
 import signal
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -206,60 +207,77 @@ def _stamp_ns(msg: object) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def run_chaos(work: Path, goals: list[str], seed: int, plan: list[Kill], domain_id: int,
-              world_seed: int = 4, floor: int = 0, resolution: str = "320x240",
-              max_steps: int = 500, goal_timeout: float = 900.0,
-              say: Callable[[str], None] = print) -> ChaosResult:
-    """One lifelong run of ``goals`` on the mission's graph with the kills of ``plan``.
+@contextmanager
+def mission_session(work: Path, seed: int, domain_id: int,
+                    world_seed: int = 4, floor: int = 0, resolution: str = "320x240",
+                    max_steps: int = 500) -> Iterator[tuple[NodeGraph, MissionClient,
+                                                            Mapping[str, Any]]]:
+    """The mission's graph started in ``work`` and its client ready: (graph, client, the
+    memory node's parameters); both are stopped on the way out.
 
     The caller's process talks on ``domain_id`` (``ROS_DOMAIN_ID`` is set to it here:
     rclpy reads it from the environment)."""
     work.mkdir(parents=True, exist_ok=True)
     args = parse_args(["--world-seed", str(world_seed), "--floor", str(floor),
-                       "--goals", ",".join(goals), "--seed", str(seed),
+                       "--seed", str(seed),
                        "--resolution", resolution, "--max-steps", str(max_steps),
                        "--domain-id", str(domain_id)])
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     # Imported here, as oval_mission does: rclpy reads the environment at initialisation.
-    from oval_ros.mission.client import GoalRecord, MissionClient, MissionError
+    from oval_ros.mission.client import MissionClient
 
     specs = mission_graph(args, work)
     memory = next(s for s in specs if s.name == "memory").parameters
     graph = NodeGraph(ros_environment(domain_id, work / "ros_log"), work / "logs", specs)
-    records: list[GoalRecord] = []
-    chaos: _Chaos | None = None
-    error = ""
     client = None
     try:
         graph.start()
-        pids = {name: p.pid for name, p in graph.procs.items()}
         client = MissionClient()
         client.wait_ready(180.0)
-        chaos = _Chaos(graph, client, plan, Path(str(memory["db_path"])),
-                       str(memory["scene_key"]), say)
-        group = f"world{world_seed}-floor{floor}"
-        for i, goal in enumerate(goals):
-            if i == 0:
-                client.start_group(world_seed, floor, 180.0)
-            else:
-                client.continue_group(180.0)
-            record = GoalRecord(i, goal, evaluation_category_of(goal))
-            chaos.goal = (i, record)
-            client.run_goal(record, group, goal_timeout)
-            chaos.fire(chaos.counts[record.goal_id], end=True)
-            chaos.settle()
-            records.append(record)
-            say(f"goal {i + 1} {goal!r}: {record.outcome} success={record.success} "
-                f"steps={record.steps} SPL={record.spl:.3f} ({record.seconds:.0f} s)")
-        killed = {k.node for k in plan}
-        changed = sorted(n for n, pid in pids.items() if n not in killed and (
-            graph.procs[n].pid != pid or graph.procs[n].poll() is not None))
-    except MissionError as err:
-        error, changed = str(err), []
+        yield graph, client, memory
     finally:
         if client is not None:
             client.close()
         graph.stop()
+
+
+def run_chaos(work: Path, goals: list[str], seed: int, plan: list[Kill], domain_id: int,
+              world_seed: int = 4, floor: int = 0, resolution: str = "320x240",
+              max_steps: int = 500, goal_timeout: float = 900.0,
+              say: Callable[[str], None] = print) -> ChaosResult:
+    """One lifelong run of ``goals`` on the mission's graph with the kills of ``plan``
+    (on ``domain_id``, see :func:`mission_session`)."""
+    from oval_ros.mission.client import GoalRecord, MissionError
+
+    records: list[GoalRecord] = []
+    chaos: _Chaos | None = None
+    error = ""
+    changed: list[str] = []
+    try:
+        with mission_session(work, seed, domain_id, world_seed, floor, resolution,
+                             max_steps) as (graph, client, memory):
+            pids = {name: p.pid for name, p in graph.procs.items()}
+            chaos = _Chaos(graph, client, plan, Path(str(memory["db_path"])),
+                           str(memory["scene_key"]), say)
+            group = f"world{world_seed}-floor{floor}"
+            for i, goal in enumerate(goals):
+                if i == 0:
+                    client.start_group(world_seed, floor, 180.0)
+                else:
+                    client.continue_group(180.0)
+                record = GoalRecord(i, goal, evaluation_category_of(goal))
+                chaos.goal = (i, record)
+                client.run_goal(record, group, goal_timeout)
+                chaos.fire(chaos.counts[record.goal_id], end=True)
+                chaos.settle()
+                records.append(record)
+                say(f"goal {i + 1} {goal!r}: {record.outcome} success={record.success} "
+                    f"steps={record.steps} SPL={record.spl:.3f} ({record.seconds:.0f} s)")
+            killed = {k.node for k in plan}
+            changed = sorted(n for n, pid in pids.items() if n not in killed and (
+                graph.procs[n].pid != pid or graph.procs[n].poll() is not None))
+    except MissionError as err:
+        error = str(err)
     return ChaosResult(records, chaos.records if chaos else [], changed, error)
 
 

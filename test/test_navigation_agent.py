@@ -64,7 +64,8 @@ def drive(run: AgentRun, start: Percept, world: dict[str, Any],
     by 30° in [-60°, 30°] unless world['tilts'] is False). Each frame holds world['see'],
     plus world['see_tilted'] while the camera is tilted down; the entries of ``view`` named
     in world['observed'] (and world['observed_tilted'] while tilted down) gain an
-    observation per frame."""
+    observation per frame. With world['see_beyond'] = (x, y, r), world['see'] holds only in
+    frames taken farther than r from (x, y) (an object the camera loses up close)."""
     x, y, yaw, tilt = start.x, start.y, start.yaw, start.tilt
     step = math.radians(30)
     actions = []
@@ -84,7 +85,9 @@ def drive(run: AgentRun, start: Percept, world: dict[str, Any],
             sign = 1.0 if action is Action.LOOK_UP else -1.0
             tilt = min(max(tilt + sign * step, -2 * step), step)
         down = tilt < -1e-6
-        dets = tuple(world.get("see", [])) + tuple(world.get("see_tilted", []) if down else [])
+        bx, by, br = world.get("see_beyond", (x, y, -1.0))
+        see = world.get("see", []) if math.hypot(x - bx, y - by) > br else []
+        dets = tuple(see) + tuple(world.get("see_tilted", []) if down else [])
         if view is not None:
             for i in [*world.get("observed", []), *(world.get("observed_tilted", [])
                                                     if down else [])]:
@@ -124,6 +127,28 @@ def test_candidate_is_reached_verified_and_stopped_at() -> None:
     assert actions.count(Action.MOVE_FORWARD) == 6 and actions[-1] is Action.STOP
     assert actions[-13:-1] == [Action.TURN_LEFT] * 12
     assert out.steps == len(actions) == 12 + 6 + 12 + 1
+
+
+@pytest.mark.parametrize("approach_frames", [30, 0])
+def test_goal_boxes_over_the_candidate_on_the_way_in_count_as_evidence(
+        approach_frames: int) -> None:
+    # A table the camera loses within 0.6 m: the 12 views at the stand-off (0.5 m) hold no
+    # box of it, the frames of the approach do.
+    table = Candidate(7, "coffee table", (2.0, 0.0, 0.4), 0.9)
+    view = ScriptedView(free_room(), [table])
+    verification = VerificationConfig(approach_frames=approach_frames)
+    agent = OvalAgent(AgentConfig(max_steps=60, verification=verification), view,
+                      LifelongState(), seed=0)
+    run = AgentRun(agent, "coffee table", [])
+    seen = [Detection("coffee table", 0.8, (40, 60, 60, 80))]
+    drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
+          {"see": seen, "see_beyond": (2.0, 0.0, 0.6), "observed": [7]}, view)
+    check = agent.verifications[0]
+    assert run.outcome is not None
+    if approach_frames:
+        assert check.phi > 0.9 and check.passed and run.outcome.reason is EndReason.VERIFIED
+    else:  # the turn's views alone: no sighting, the gate refuses it
+        assert check.phi == 0.0 and not check.passed and not run.outcome.stopped
 
 
 def test_failed_verification_rejects_the_entry_for_the_goal_and_marks_it_tried() -> None:

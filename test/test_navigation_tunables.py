@@ -20,7 +20,7 @@ ENDPOINT = VisionEndpointConfig(base_url="http://x", model="m", timeout=5.0)
 
 def test_the_table_is_split_into_runner_and_agent() -> None:
     names = [t.name for t in TUNABLE]
-    assert len(names) == len(set(names)) == 31
+    assert len(names) == len(set(names)) == 33
     assert RUNNER | AGENT == set(names) and not RUNNER & AGENT
     assert RUNNER == {"sync_timeout", "step_timeout", "query_retry", "action_retry",
                       "redecide_period"}
@@ -62,10 +62,12 @@ def test_the_search_switches_and_the_robots_camera_reach_the_agent() -> None:
     narrow = dataclasses.replace(DEFAULT_ROBOT, sensor=dataclasses.replace(
         DEFAULT_ROBOT.sensor, hfov=math.radians(60.0)))
     values = {**DEFAULTS, "search_unsearched": False, "reapproach_attempts": 2,
-              "verify_at_candidate": True}
+              "verify_at_candidate": True, "verify_approach_frames": 0,
+              "verify_approach_range": 2.0}
     config = agent_config(values, False, ENDPOINT, narrow)
     assert not config.search_unsearched and config.reapproach_attempts == 2
     assert config.verification.phi_at_candidate
+    assert (config.verification.approach_frames, config.verification.approach_range) == (0, 2.0)
     assert config.verification.hfov == pytest.approx(math.radians(60.0))
 
 

@@ -10,7 +10,9 @@ from oval_ros.detections import Detection
 from oval_ros.navigation.verification import (
     VerificationConfig,
     View,
+    approach_evidence,
     candidate_column,
+    combined_evidence,
     describe,
     detection_evidence,
     detection_weight,
@@ -133,3 +135,27 @@ def test_only_boxes_over_the_candidate_count_when_its_position_is_known() -> Non
     assert verify([away], "cup", [], 0.2, CFG, at=cup, seen=False).phi == 0.0
     assert verify([ahead], "cup", [], 0.2, CFG, at=cup, seen=False).phi == pytest.approx(0.9)
     assert verify([away], "cup", [], 0.2, at).phi == pytest.approx(0.9)
+
+
+def test_approach_frames_add_goal_boxes_over_the_candidate_within_range() -> None:
+    # Up close a coffee table is under the camera's lower edge in most of the 12 views and
+    # the labeller misses the rest; the frames on the way in saw it, over its position.
+    table = (1.0, 0.0)
+    turn = [View((Detection("sofa", 0.9, (0, 0, 50, 50)),), 100, 100, (0.3, 0.0, 0.0))]
+    box = (Detection("coffee table", 0.8, (40, 60, 60, 80)),)
+    near = View(box, 100, 100, (-1.0, 0.0, 0.0))  # 2 m behind it, facing it
+    far = View(box, 100, 100, (-3.0, 0.0, 0.0))  # 4 m: beyond approach_range
+    aside = View(box, 100, 100, (-1.0, 0.0, math.pi / 2))  # within range, facing away
+    assert verify(turn, "coffee table", [], 0.9, CFG, at=table).phi == 0.0
+    with_near = verify(turn, "coffee table", [], 0.9, CFG, at=table, approach=[near])
+    assert with_near.phi == pytest.approx(0.8) and with_near.passed
+    for other in (far, aside):
+        assert verify(turn, "coffee table", [], 0.9, CFG, at=table, approach=[other]).phi == 0.0
+    # Turn views and approach frames are independent evidence (noisy-or), and switched off
+    # (approach_frames 0 leaves the agent's list empty) only the turn counts.
+    both = verify([near], "coffee table", [], 0.9, CFG, at=table, approach=[near])
+    assert both.phi == pytest.approx(1.0 - 0.2 * 0.2)
+    assert combined_evidence(0.5, 0.5, 0.0) == pytest.approx(0.75)
+    assert approach_evidence([View(box, 100, 100)], ["coffee table"], table, CFG) == 0.0
+    # Without the candidate's position nothing can be said to be over it.
+    assert verify(turn, "coffee table", [], 0.9, CFG, approach=[near]).phi == 0.0

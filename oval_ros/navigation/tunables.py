@@ -68,6 +68,10 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      None, None),
     ("verify_at_candidate", False, "phi counts only goal boxes over the candidate's column "
      "(false: anywhere in the 360-degree views)", None, None),
+    ("verify_approach_frames", 30, "phi also counts the goal boxes over the candidate in this "
+     "many frames before the verification turn (0 = the turn's views alone)", 0, 10000),
+    ("verify_approach_range", 3.0, "of those frames, only the ones taken within this "
+     "distance of the candidate count (m)", 0.0, 50.0),
     ("reapproach_attempts", 0, "an inconclusive verification (the entry in none of the "
      "views, or weak evidence over it) is repeated from another side this often", 0, 5),
     ("turn_speed", 1.0, "continuous mode: look-arounds and verification turns go at most "
@@ -116,5 +120,7 @@ def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
             look_down=v["verify_look_down"], use_vision_endpoint=use_vision_endpoint,
             endpoint=endpoint, phi_at_candidate=v["verify_at_candidate"],
+            approach_frames=v["verify_approach_frames"],
+            approach_range=v["verify_approach_range"],
             hfov=robot.sensor.hfov, camera_yaw=robot.camera.yaw))
 
