@@ -279,7 +279,8 @@ def run_inprocess(args: argparse.Namespace) -> list[GoalRun]:
     settings = RunSettings(seed=args.seed, width=args.width, height=args.height,
                            max_steps=args.max_steps)
     runs: list[GoalRun] = []
-    with BenchSystem(world, method_config("oval", settings.base_config()), args.seed) as system:
+    config = method_config("oval-default", settings.base_config())  # what the nodes run
+    with BenchSystem(world, config, args.seed) as system:
         frames: list[float] = []
         observe = system.session.observe
 

@@ -46,11 +46,11 @@
     look_around_turns: 12         # 12 x 30 deg
     goal_radius: 0.7              # candidate reached within this distance (m)
     target_step_cap: 150          # steps before a target is given up
-    frontier_policy: score        # score (OVAL) or nearest
-    use_verification: true        # turn 360 deg and verify before STOP (ablation switch)
+    frontier_policy: nearest      # nearest, or score (OVAL's; did not pay: docs/method.md)
+    use_verification: false       # turn 360 deg and verify before STOP (did not pay)
     omega: 0.5                    # S = omega*phi + (1 - omega)*C (paper)
     verify_threshold: 0.4         # STOP iff S >= this ...
-    verify_min_phi: 0.2           # ... and phi >= this (0 = the paper's rule: S alone)
+    verify_min_phi: 0.0           # ... and phi >= this (0 = the paper's rule: S alone)
     verify_look_down: true        # an entry in none of the views: look again tilted down
     verify_at_candidate: false    # true: phi counts only goal boxes over the candidate
     verify_approach_frames: 30    # phi also counts goal boxes over the candidate in the frames

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -26,7 +27,7 @@ from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.scoring import nearest_frontier
 from oval_ros.memory.matching import AssociationMode
 from oval_ros.navigation import agent as agent_module
-from oval_ros.navigation.agent import FrontierPolicy
+from oval_ros.navigation.agent import AgentConfig, FrontierPolicy
 from sim_bridge.episodes import Episode, generate_objectnav_episodes
 from sim_bridge.labeller import InstanceInfo, LabellerConfig, load_vocabulary
 from sim_bridge.world import World
@@ -70,7 +71,15 @@ def test_overrides_set_nested_fields() -> None:
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
     assert method_config("turn-views-only", BASE).system.agent.verification.approach_frames == 0
-    assert len(METHODS) == 15
+    assert len(METHODS) == 16
+
+
+def test_the_base_has_every_component_on_and_oval_default_is_the_nodes_defaults() -> None:
+    agent = BASE.system.agent
+    assert agent.use_verification and agent.frontier_policy is FrontierPolicy.SCORE
+    assert agent.verification.min_phi == 0.2
+    default = method_config("oval-default", BASE).system.agent
+    assert default == dataclasses.replace(AgentConfig(), max_steps=BASE.system.agent.max_steps)
 
 
 def test_closed_set_labeller_drops_open_vocabulary_labels() -> None:

@@ -14,11 +14,22 @@ from oval_ros.actions import Action
 from oval_ros.detections import Detection
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent
+from oval_ros.navigation.agent import AgentConfig, AgentRun, FrontierPolicy, OvalAgent
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Candidate, EndReason, Percept, TargetKind
 from oval_ros.navigation.verification import VerificationConfig, describe
 from oval_ros.navigation.world_view import RememberedObject
+
+# Verification with its sighting gate, and the frontier score: the benchmark's base (every
+# component on). The defaults leave them off (they did not pay, docs/method.md).
+GATED = VerificationConfig(min_phi=0.2)
+
+
+def verifying(**changes: Any) -> AgentConfig:
+    """Every component on, with ``changes``."""
+    full = AgentConfig(use_verification=True, frontier_policy=FrontierPolicy.SCORE,
+                       verification=GATED)
+    return dataclasses.replace(full, **changes)
 
 
 def free_room(size_m: float = 6.0) -> ObstacleMap:
@@ -100,7 +111,7 @@ def drive(run: AgentRun, start: Percept, world: dict[str, Any],
 
 def test_nothing_known_looks_around_then_walks_until_the_budget() -> None:
     view = ScriptedView(free_room())
-    agent = OvalAgent(AgentConfig(max_steps=40), view, LifelongState(), seed=0)
+    agent = OvalAgent(verifying(max_steps=40), view, LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {})
     assert actions[:12] == [Action.TURN_LEFT] * 12
@@ -115,7 +126,7 @@ def test_nothing_known_looks_around_then_walks_until_the_budget() -> None:
 def test_candidate_is_reached_verified_and_stopped_at() -> None:
     cup = Candidate(7, "red cup", (2.0, 0.0, 0.8), 0.9)
     view = ScriptedView(free_room(), [cup])
-    agent = OvalAgent(AgentConfig(), view, LifelongState(), seed=0)
+    agent = OvalAgent(verifying(), view, LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     seen = [Detection("red cup", 0.9, (40, 40, 60, 60))]
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": seen})
@@ -136,8 +147,8 @@ def test_goal_boxes_over_the_candidate_on_the_way_in_count_as_evidence(
     # box of it, the frames of the approach do.
     table = Candidate(7, "coffee table", (2.0, 0.0, 0.4), 0.9)
     view = ScriptedView(free_room(), [table])
-    verification = VerificationConfig(approach_frames=approach_frames)
-    agent = OvalAgent(AgentConfig(max_steps=60, verification=verification), view,
+    verification = dataclasses.replace(GATED, approach_frames=approach_frames)
+    agent = OvalAgent(verifying(max_steps=60, verification=verification), view,
                       LifelongState(), seed=0)
     run = AgentRun(agent, "coffee table", [])
     seen = [Detection("coffee table", 0.8, (40, 60, 60, 80))]
@@ -155,7 +166,7 @@ def test_failed_verification_rejects_the_entry_for_the_goal_and_marks_it_tried()
     fake = Candidate(3, "cup", (-2.0, 0.0, 0.8), 0.5)
     view = ScriptedView(free_room(), [fake])
     lifelong = LifelongState()
-    agent = OvalAgent(AgentConfig(max_steps=80), view, lifelong, seed=0)
+    agent = OvalAgent(verifying(max_steps=80), view, lifelong, seed=0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
                     {"see": [], "observed": [3]}, view)  # seen in the views, not as a cup
@@ -183,7 +194,7 @@ def _verification_steps(actions: list[Action]) -> list[Action]:
 def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_before_rejection() -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
     lifelong = LifelongState()
-    agent = OvalAgent(AgentConfig(max_steps=120), view, lifelong, seed=0)
+    agent = OvalAgent(verifying(max_steps=120), view, lifelong, seed=0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {}, view)
     assert _verification_steps(actions)[:18] == [Action.TURN_LEFT] * 12 + TILTED_LOOK
@@ -197,7 +208,7 @@ def test_an_entry_in_none_of_the_views_is_looked_at_tilted_down_before_rejection
 
 def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
-    agent = OvalAgent(AgentConfig(max_steps=120), view, LifelongState(), seed=0)
+    agent = OvalAgent(verifying(max_steps=120), view, LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     seen = [Detection("cup", 0.9, (40, 40, 60, 60))]
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
@@ -208,7 +219,8 @@ def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
     # Counting only boxes over the candidate, the scripted box (at the image centre in all
     # three tilted views) counts in the view facing the cup alone.
     view = ScriptedView(free_room(), [LOW_CUP])
-    config = AgentConfig(max_steps=120, verification=VerificationConfig(phi_at_candidate=True))
+    config = verifying(max_steps=120,
+                       verification=dataclasses.replace(GATED, phi_at_candidate=True))
     agent = OvalAgent(config, view, LifelongState(), seed=0)
     drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
           {"see_tilted": seen, "observed_tilted": [3]}, view)
@@ -220,7 +232,7 @@ def test_the_tilted_look_sees_a_low_object_and_stops() -> None:
 def test_without_a_tilting_camera_the_unseen_entry_is_rejected_level(how: str) -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
     look_down = how != "look_down off"
-    config = AgentConfig(max_steps=120, verification=VerificationConfig(look_down=look_down))
+    config = verifying(max_steps=120, verification=dataclasses.replace(GATED, look_down=look_down))
     agent = OvalAgent(config, view, LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
@@ -231,7 +243,7 @@ def test_without_a_tilting_camera_the_unseen_entry_is_rejected_level(how: str) -
 
 
 def test_a_camera_left_tilted_by_the_last_goal_is_levelled_first() -> None:
-    agent = OvalAgent(AgentConfig(max_steps=20), ScriptedView(free_room()), LifelongState(), 0)
+    agent = OvalAgent(verifying(max_steps=20), ScriptedView(free_room()), LifelongState(), 0)
     run = AgentRun(agent, "cup", [])
     actions = drive(run, Percept(0.0, 0.0, 0.0, -math.radians(60), False, (), 100, 100), {})
     assert actions[:3] == [Action.LOOK_UP, Action.LOOK_UP, Action.TURN_LEFT]
@@ -251,7 +263,7 @@ def test_higher_confidence_wins_then_the_shorter_path() -> None:
     far = Candidate(2, "cup", (-2.5, 0.0, 0.8), 0.9)
     twin = Candidate(3, "cup", (-1.5, 1.0, 0.8), 0.9)
     view = ScriptedView(free_room(), [near, far, twin])
-    agent = OvalAgent(AgentConfig(), view, LifelongState(), seed=0)
+    agent = OvalAgent(verifying(), view, LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
           {"see": [Detection("cup", 0.9, (40, 40, 60, 60))]})
@@ -264,7 +276,7 @@ def test_a_goal_modifier_picks_the_candidate_that_holds_it_before_confidence() -
     kitchen = Candidate(2, "kitchen kettle", (-2.0, 0.0, 0.8), 0.3)
     for preferences, first in (((), 1), (("kitchen",), 2)):
         view = ScriptedView(free_room(), [plain, kitchen])
-        agent = OvalAgent(AgentConfig(max_steps=20), view, LifelongState(), seed=0)
+        agent = OvalAgent(verifying(max_steps=20), view, LifelongState(), seed=0)
         run = AgentRun(agent, "kettle", [], preferences)
         drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"see": []})
         target = agent.progress()[1]
@@ -285,7 +297,7 @@ class RecordingAgent(OvalAgent):
 def test_an_inconclusive_check_is_repeated_from_another_side_a_clear_one_is_final(
         attempts: int) -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
-    config = AgentConfig(max_steps=200, reapproach_attempts=attempts)
+    config = verifying(max_steps=200, reapproach_attempts=attempts)
     agent = RecordingAgent(config, view, LifelongState(), seed=0)
     drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
           {"tilts": False}, view)
@@ -298,7 +310,7 @@ def test_an_inconclusive_check_is_repeated_from_another_side_a_clear_one_is_fina
 
 def test_a_seen_entry_with_no_goal_box_over_it_is_rejected_at_once() -> None:
     view = ScriptedView(free_room(), [LOW_CUP])
-    agent = OvalAgent(AgentConfig(max_steps=200, reapproach_attempts=1), view, LifelongState(),
+    agent = OvalAgent(verifying(max_steps=200, reapproach_attempts=1), view, LifelongState(),
                       seed=0)
     drive(AgentRun(agent, "cup", []), Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100),
           {"observed": [3]}, view)
@@ -308,7 +320,7 @@ def test_a_seen_entry_with_no_goal_box_over_it_is_rejected_at_once() -> None:
 def test_with_nothing_left_the_agent_searches_unsearched_space_before_walking() -> None:
     outcomes = {}
     for search in (True, False):
-        agent = OvalAgent(AgentConfig(max_steps=80, search_unsearched=search),
+        agent = OvalAgent(verifying(max_steps=80, search_unsearched=search),
                           ScriptedView(free_room(8.0)), LifelongState(), seed=0)
         run = AgentRun(agent, "cup", [])
         drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {})

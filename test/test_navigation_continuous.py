@@ -11,12 +11,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_navigation_agent import ScriptedView, drive, free_room
+from test_navigation_agent import ScriptedView, drive, free_room, verifying
 
 from oval_ros.actions import Action
 from oval_ros.detections import Detection
 from oval_ros.mapping.frontiers import Frontier
-from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent
+from oval_ros.navigation.agent import AgentRun, OvalAgent
 from oval_ros.navigation.goal_runner import (
     PARTS,
     CameraPose,
@@ -34,7 +34,7 @@ from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.motion import DECISION_COST, Motion, motion_cost
 from oval_ros.navigation.percept import Candidate, EndReason, EpisodeOutcome, Percept, TargetKind
 
-CONTINUOUS = AgentConfig(continuous=True)
+CONTINUOUS = verifying(continuous=True)
 START = Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100)
 
 
@@ -152,7 +152,7 @@ def test_the_continuous_agent_chooses_the_targets_the_discrete_agent_chooses() -
     for continuous in (False, True):
         mug = Candidate(5, "mug", (-1.5, 2.0, 0.8), 0.6)
         view = FrontierView(free_room(), [mug])
-        config = AgentConfig(continuous=continuous, max_steps=120)
+        config = verifying(continuous=continuous, max_steps=120)
 
         class Recording(OvalAgent):
             seen: list[Any]
@@ -182,7 +182,7 @@ def test_a_new_candidate_interrupts_a_trip_while_the_base_moves() -> None:
             return [_frontier(0, (2.5, 0.0))]
 
     view = Appearing(free_room())
-    agent = OvalAgent(AgentConfig(continuous=True, max_steps=200), view, LifelongState(),
+    agent = OvalAgent(verifying(continuous=True, max_steps=200), view, LifelongState(),
                       seed=0)
     run = AgentRun(agent, "cup", [])
     pose = [0.0, 0.0, 0.0]
@@ -207,7 +207,7 @@ def test_a_new_candidate_interrupts_a_trip_while_the_base_moves() -> None:
 
 def test_a_blocked_base_replans_around_the_bump() -> None:
     view = ScriptedView(free_room(), [Candidate(7, "cup", (2.0, 0.0, 0.8), 0.9)])
-    agent = OvalAgent(AgentConfig(continuous=True, max_steps=200), view, LifelongState(),
+    agent = OvalAgent(verifying(continuous=True, max_steps=200), view, LifelongState(),
                       seed=0)
     run = AgentRun(agent, "cup", [])
     command = run.start(START)
@@ -225,7 +225,7 @@ def test_a_blocked_base_replans_around_the_bump() -> None:
 
 
 def test_nothing_known_ends_on_the_budget_charged_by_motion() -> None:
-    agent = OvalAgent(AgentConfig(continuous=True, max_steps=40), ScriptedView(free_room()),
+    agent = OvalAgent(verifying(continuous=True, max_steps=40), ScriptedView(free_room()),
                       LifelongState(), seed=0)
     run = AgentRun(agent, "cup", [])
     drive_continuously(run, ToyBase())

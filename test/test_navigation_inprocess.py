@@ -20,6 +20,8 @@ from sim_bridge.world_generator import small_world
 
 SIM = SimConfig(width=160, height=120)
 CFG = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=300))
+# Verification on (off by default: it did not pay in the benchmark, docs/method.md).
+VERIFIED = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=300, use_verification=True))
 WORLD = small_world()
 KITCHEN = (1.0, 1.0, 0.0)  # the potted plant (living room corner) is hidden from here
 LIVING = (4.5, 1.0, math.pi)
@@ -37,14 +39,17 @@ def plant_entry(memory: MemoryStore, label: str, robot: tuple[float, float, floa
     return out[0].entry_id
 
 
-def test_visible_object_is_found_from_memory_after_the_look_around() -> None:
-    with InProcessSystem(WORLD, CFG, seed=3) as system:
+@pytest.mark.parametrize("verified", [True, False])
+def test_visible_object_is_found_from_memory_after_the_look_around(verified: bool) -> None:
+    with InProcessSystem(WORLD, VERIFIED if verified else CFG, seed=3) as system:
         r = system.run_episode("fridge", "g", LIVING)
-    assert r.success and r.outcome.stopped and r.outcome.reason is EndReason.VERIFIED
+    reason = EndReason.VERIFIED if verified else EndReason.ARRIVED
+    assert r.success and r.outcome.stopped and r.outcome.reason is reason
     assert r.outcome.frontiers_tried == 0 and r.outcome.candidates_tried == 0
     target = r.outcome.final_target
     assert target is not None and target.kind is TargetKind.CANDIDATE
-    assert target.score is not None and target.score >= CFG.agent.verification.threshold
+    assert (target.score is not None and target.score >= CFG.agent.verification.threshold
+            if verified else target.score is None)
     assert r.steps == len(r.actions) < 80
     assert r.trajectory[0] == LIVING[:2] and len(r.trajectory) == r.steps  # STOP: no move
     assert 0.0 < r.spl <= 1.0 and r.path_length >= r.shortest - 0.5
@@ -59,7 +64,7 @@ def test_object_in_another_room_is_found_through_a_frontier() -> None:
 
 
 def test_fake_entry_fails_verification_and_loses_its_goal_evidence() -> None:
-    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=60))
+    cfg = SystemConfig(sim=SIM, agent=AgentConfig(max_steps=60, use_verification=True))
     with InProcessSystem(WORLD, cfg, seed=3) as system:
         system.lifelong.begin_goal("g")
         # A toilet "seen" 1.2 m ahead, off-centre: there is no toilet in this flat.

@@ -54,7 +54,7 @@ def test_read_only_and_invalid_values_are_refused_valid_ones_applied(
     assert get_param(probe, getter, "frontier_choice") == "argmax", "a refusal changes nothing"
     assert not set_params(probe, setter, sync_timeout=0.01)[0].successful  # out of range
     assert not set_params(probe, setter, max_steps="many")[0].successful  # wrong type
-    ok = set_params(probe, setter, a_s=0.8, frontier_policy="nearest", step_timeout=1.0)
+    ok = set_params(probe, setter, a_s=0.8, frontier_policy="score", step_timeout=1.0)
     assert all(r.successful for r in ok), [r.reason for r in ok]
     assert get_param(probe, getter, "a_s") == 0.8
 

@@ -52,7 +52,7 @@ def test_agent_config_from_values() -> None:
     assert config.scoring.choice is Choice.SOFTMAX and config.scoring.a_s == 2.0
     assert config.frontier_policy is FrontierPolicy.NEAREST and config.max_steps == 40
     v = config.verification
-    assert (v.omega, v.threshold, v.min_phi, v.look_down) == (0.7, 0.4, 0.2, False)
+    assert (v.omega, v.threshold, v.min_phi, v.look_down) == (0.7, 0.4, 0.0, False)
     assert v.use_vision_endpoint and v.endpoint == ENDPOINT
 
 

@@ -23,7 +23,7 @@ from oval_ros.navigation.verification import (
 )
 
 # 100 x 100 px views, area_ref_fraction 0.003 -> A_ref = 30 px².
-CFG = VerificationConfig()
+CFG = VerificationConfig(min_phi=0.2)  # with the sighting gate (off by default)
 
 
 def test_goal_terms_are_normalised_and_deduplicated() -> None:

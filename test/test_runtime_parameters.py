@@ -44,7 +44,7 @@ NODES: dict[str, list[str]] = {
 RCLPY_READ_ONLY = {"start_type_description_service"}
 # Valid new values and refused values of writable parameters no range describes.
 VALID: dict[str, Any] = {
-    "association": "paper", "frontier_choice": "softmax", "frontier_policy": "nearest",
+    "association": "paper", "frontier_choice": "softmax", "frontier_policy": "score",
     "image_format": "jpeg", "box_format": "normalized_1000", "vocabulary": ["cup", "chair"],
 }
 BAD: dict[str, Any] = {

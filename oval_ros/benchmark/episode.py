@@ -30,7 +30,12 @@ from oval_ros.benchmark.memory_quality import (
     seen_pixels,
     wrong_candidates,
 )
-from oval_ros.benchmark.methods import MethodConfig, method_config
+from oval_ros.benchmark.methods import (
+    EVERY_COMPONENT,
+    MethodConfig,
+    apply_overrides,
+    method_config,
+)
 from oval_ros.benchmark.metrics import failure_cause
 from oval_ros.benchmark.pictures import PictureRequest, save_failure_picture
 from oval_ros.benchmark.records import TIMED_MODULES, EpisodeRecord
@@ -260,12 +265,12 @@ class RunSettings:
     wordnet: bool = False
 
     def base_config(self) -> MethodConfig:
-        """The common configuration the methods' overrides apply to."""
-        return MethodConfig(system=SystemConfig(
+        """The common configuration the methods' overrides apply to: every component on."""
+        return apply_overrides(MethodConfig(system=SystemConfig(
             sim=SimConfig(width=self.width, height=self.height),
             labeller=LabellerConfig(noise_scale=self.noise),
             agent=AgentConfig(max_steps=self.max_steps),
-        ))
+        )), EVERY_COMPONENT)
 
 
 @dataclass(frozen=True)

@@ -59,8 +59,22 @@ class Method:
     overrides: Mapping[str, Any]
 
 
+# The benchmark's base has every component on, so that each ablation switches one off; the
+# nodes' defaults (AgentConfig()) leave off what did not pay on two dataset seeds (docs/
+# method.md): the method "oval-default" is them.
+EVERY_COMPONENT: Mapping[str, Any] = {
+    "system.agent.use_verification": True,
+    "system.agent.frontier_policy": FrontierPolicy.SCORE,
+    "system.agent.verification.min_phi": 0.2,
+}
+
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method("oval", "everything on", {}),
+    Method("oval-default", "the nodes' defaults: nearest frontier, STOP on arrival", {
+        "system.agent.use_verification": False,
+        "system.agent.frontier_policy": FrontierPolicy.NEAREST,
+        "system.agent.verification.min_phi": 0.0,
+    }),
     Method("vlfm-like", "map and memory reset at each goal, no o_s", {
         "system.lifelong.reset_between_goals": True,
         "system.agent.scoring.use_semantic": False,

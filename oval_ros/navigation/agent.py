@@ -121,10 +121,10 @@ class AgentConfig:
     goal_radius: float = 0.7
     target_step_cap: int = 150
     face_tolerance: float = math.radians(15.0)
-    frontier_policy: FrontierPolicy = FrontierPolicy.SCORE
+    frontier_policy: FrontierPolicy = FrontierPolicy.NEAREST
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
     follower: FollowerConfig = field(default_factory=FollowerConfig)
-    use_verification: bool = True
+    use_verification: bool = False
     verification: VerificationConfig = field(default_factory=VerificationConfig)
     interrupt_on_new_candidate: bool = True
     failed_spot_radius: float = 0.5

@@ -57,11 +57,13 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
     ("look_around_turns", 12, "30-degree turns of a look-around", 0, 36),
     ("goal_radius", 0.7, "a candidate is reached within this distance (m)", 0.05, 5.0),
     ("target_step_cap", 150, "steps before a target is given up", 1, 100000),
-    ("frontier_policy", "score", "score (OVAL) or nearest", None, None),
-    ("use_verification", True, "verify before STOP", None, None),
+    ("frontier_policy", "nearest", "nearest (the default: the score did not pay) or score "
+     "(OVAL's probability score)", None, None),
+    ("use_verification", False, "verify before STOP (off by default: it did not pay)", None,
+     None),
     ("omega", 0.5, "S = omega*phi + (1-omega)*C", 0.0, 1.0),
     ("verify_threshold", 0.4, "STOP iff S >= this", 0.0, 1.0),
-    ("verify_min_phi", 0.2, "STOP also needs phi >= this (0 = the paper's rule: S alone)",
+    ("verify_min_phi", 0.0, "STOP also needs phi >= this (0 = the paper's rule: S alone)",
      0.0, 1.0),
     ("verify_look_down", True, "an entry in none of the 12 views is looked at again with "
      "the camera tilted down (LOOK_DOWN / LOOK_UP; false for a camera that cannot tilt)",

@@ -74,7 +74,7 @@ class VerificationConfig:
 
     omega: float = 0.5
     threshold: float = 0.4
-    min_phi: float = 0.2
+    min_phi: float = 0.0
     area_ref_fraction: float = 0.003
     views: int = 12
     look_down: bool = True
