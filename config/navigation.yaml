@@ -53,7 +53,7 @@
     verify_min_phi: 0.0           # ... and phi >= this (0 = the paper's rule: S alone)
     verify_look_down: true        # an entry in none of the views: look again tilted down
     verify_at_candidate: false    # true: phi counts only goal boxes over the candidate
-    verify_approach_frames: 30    # phi also counts goal boxes over the candidate in the frames
+    verify_approach_frames: 0     # phi also counts goal boxes over the candidate in the frames
     verify_approach_range: 3.0    # before the turn taken within this many metres of it
     reapproach_attempts: 0        # an inconclusive verification: again from another side
     turn_speed: 1.0               # continuous mode: look-arounds and verification turns at most

@@ -70,7 +70,8 @@ def test_overrides_set_nested_fields() -> None:
     with pytest.raises(ValueError, match="unknown method"):
         method_config("random", BASE)
     assert apply_overrides(BASE, {}) is BASE
-    assert method_config("turn-views-only", BASE).system.agent.verification.approach_frames == 0
+    assert agent.verification.approach_frames == 0
+    assert method_config("approach-evidence", BASE).system.agent.verification.approach_frames == 30
     assert len(METHODS) == 16
 
 

@@ -62,12 +62,12 @@ def test_the_search_switches_and_the_robots_camera_reach_the_agent() -> None:
     narrow = dataclasses.replace(DEFAULT_ROBOT, sensor=dataclasses.replace(
         DEFAULT_ROBOT.sensor, hfov=math.radians(60.0)))
     values = {**DEFAULTS, "search_unsearched": False, "reapproach_attempts": 2,
-              "verify_at_candidate": True, "verify_approach_frames": 0,
+              "verify_at_candidate": True, "verify_approach_frames": 12,
               "verify_approach_range": 2.0}
     config = agent_config(values, False, ENDPOINT, narrow)
     assert not config.search_unsearched and config.reapproach_attempts == 2
     assert config.verification.phi_at_candidate
-    assert (config.verification.approach_frames, config.verification.approach_range) == (0, 2.0)
+    assert (config.verification.approach_frames, config.verification.approach_range) == (12, 2.0)
     assert config.verification.hfov == pytest.approx(math.radians(60.0))
 
 

@@ -107,9 +107,8 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("phi-at-candidate", "verification counts only goal boxes over the candidate", {
         "system.agent.verification.phi_at_candidate": True,
     }),
-    Method("turn-views-only", "verification's phi from the 360° turn alone (no approach frames)", {
-        "system.agent.verification.approach_frames": 0,
-    }),
+    Method("approach-evidence", "phi also from the 30 frames before the turn, over the "
+           "candidate", {"system.agent.verification.approach_frames": 30}),
     Method("reapproach", "an inconclusive verification is repeated from another side", {
         "system.agent.reapproach_attempts": 1,
     }),

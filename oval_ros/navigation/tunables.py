@@ -70,7 +70,7 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      None, None),
     ("verify_at_candidate", False, "phi counts only goal boxes over the candidate's column "
      "(false: anywhere in the 360-degree views)", None, None),
-    ("verify_approach_frames", 30, "phi also counts the goal boxes over the candidate in this "
+    ("verify_approach_frames", 0, "phi also counts the goal boxes over the candidate in this "
      "many frames before the verification turn (0 = the turn's views alone)", 0, 10000),
     ("verify_approach_range", 3.0, "of those frames, only the ones taken within this "
      "distance of the candidate count (m)", 0.0, 50.0),

@@ -30,11 +30,18 @@ scores): the memory's C_i of a small object stays low whatever the view (C decay
 1 / box area, and a "cup" sighting does not refresh a "tea cup" entry), so a cup seen
 clearly in two or three of the 12 views (φ ≈ 0.9) with C_i ≈ 0 must pass, 0.5 · 0.9 = 0.45.
 
-The sighting gate φ ≥ min_phi (default 0.2) is ours: by Eq. 6 alone an entry with C_i ≥ 0.8
-passes with no sighting at all, and C_i measures how central and large the box was, not
-whether its label was right. A wrong label (the labeller calls a vase "potted plant" now
-and then) makes an entry with a high C_i that then passed with the goal nowhere in the 12
-views. min_phi = 0 is the paper's rule.
+The sighting gate φ ≥ min_phi is ours, off by default (0, the paper's rule; the benchmark's
+full method uses 0.2): by Eq. 6 alone an entry with C_i ≥ 0.8 passes with no sighting at
+all, and C_i measures how central and large the box was, not whether its label was right
+(a vase labelled "potted plant" once makes such an entry). It showed no paired gain on any
+dataset seed (docs/method.md), and neither did verification as a whole, which is off in
+the navigation's defaults too.
+
+``approach_frames`` (ours, off by default): up close, a coffee table or a microwave on a
+counter is under the camera's lower edge or cut by the image border in the 12 views, while
+the frames of the approach saw it; their goal boxes over the candidate (within
+``approach_range``) count as independent evidence, φ = 1 − (1 − φ_views)(1 − φ_approach).
+It recovered such timeouts but let as many wrong candidates pass (no paired gain).
 
 An entry that gained no observation during the views was in none of them (ours, not the
 paper's), so the goal's absence from them says little: a low object under the camera's
@@ -82,7 +89,7 @@ class VerificationConfig:
     endpoint: VisionEndpointConfig = field(default_factory=VisionEndpointConfig)
     phi_at_candidate: bool = False
     candidate_margin: float = 0.08
-    approach_frames: int = 30
+    approach_frames: int = 0
     approach_range: float = 3.0
     hfov: float = DEFAULT_ROBOT.sensor.hfov
     camera_yaw: float = DEFAULT_ROBOT.camera.yaw
