@@ -14,7 +14,13 @@ from oval_ros.actions import Action
 from oval_ros.detections import Detection
 from oval_ros.mapping.frontiers import Frontier
 from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig, OccupancyExport
-from oval_ros.navigation.agent import AgentConfig, AgentRun, FrontierPolicy, OvalAgent
+from oval_ros.navigation.agent import (
+    AgentConfig,
+    AgentRun,
+    FrontierPolicy,
+    OvalAgent,
+    unsure_goal,
+)
 from oval_ros.navigation.lifelong import LifelongState
 from oval_ros.navigation.percept import Candidate, EndReason, Percept, TargetKind
 from oval_ros.navigation.verification import VerificationConfig, describe
@@ -328,3 +334,22 @@ def test_with_nothing_left_the_agent_searches_unsearched_space_before_walking() 
         outcomes[search] = run.outcome.final_target
     assert outcomes[True] is not None and outcomes[True].kind is TargetKind.VIEWPOINT
     assert outcomes[False] is None  # the random walk has no target
+
+
+@pytest.mark.parametrize(("known", "competing", "verified"), [
+    (True, (), False), (True, ("cup",), False),  # resolved: STOP on arrival (the default)
+    (True, ("cup", "vase"), True), (False, (), True),  # ambiguous or unknown: verified
+])
+def test_a_goal_the_resolver_is_unsure_of_is_verified_with_verification_off(
+        known: bool, competing: tuple[str, ...], verified: bool) -> None:
+    assert unsure_goal(known, competing) is verified
+    fake = Candidate(3, "cup", (-2.0, 0.0, 0.8), 0.5)
+    view = ScriptedView(free_room(), [fake])
+    agent = OvalAgent(AgentConfig(max_steps=80), view, LifelongState(), seed=0)
+    run = AgentRun(agent, "cup", [], verify=unsure_goal(known, competing))
+    drive(run, Percept(0.0, 0.0, 0.0, 0.0, False, (), 100, 100), {"observed": [3]}, view)
+    assert run.outcome is not None
+    if verified:  # no cup in any view: rejected, never a STOP
+        assert len(agent.verifications) == 1 and not run.outcome.stopped
+    else:
+        assert agent.verifications == [] and run.outcome.reason is EndReason.ARRIVED

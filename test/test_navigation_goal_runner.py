@@ -72,8 +72,9 @@ class ScriptedAgent:
         self.preferences: tuple[str, ...] = ()
 
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
-            preferences: Sequence[str] = ()) -> Generator[Action, Percept, EpisodeOutcome]:
-        self.goal, self.preferences = goal, tuple(preferences)
+            preferences: Sequence[str] = (), verify: bool = False
+            ) -> Generator[Action, Percept, EpisodeOutcome]:
+        self.goal, self.preferences, self.verify = goal, tuple(preferences), verify
         self.percepts.append(percept)
         for i, action in enumerate(self.actions):
             seen = yield action

@@ -82,6 +82,12 @@ def test_each_goal_gets_the_next_seeded_episode() -> None:
     assert nav.goals_started == 2
     assert (runs[0].goal, runs[0].synonyms, runs[0].preferences) == ("cup", ["mug"],
                                                                      ("green",))
+    # A known goal STOPs on arrival by default; an ambiguous or unknown one is verified.
+    assert not runs[0].verify
+    ambiguous = QueryAnswer(True, "", ("cup", "glass"), ("parsed", "embedding"), (), True,
+                            ("cup", "window"))
+    unknown = QueryAnswer(True, "", ("zorbl",), ("parsed",), (), False)
+    assert nav._new_run(ambiguous).verify and nav._new_run(unknown).verify
     drawn = [int(r.agent.rng.integers(1 << 30)) for r in runs]
     assert drawn == [int(np.random.default_rng(episode_seed(3, k)).integers(1 << 30))
                      for k in (0, 1)]

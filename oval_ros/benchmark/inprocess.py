@@ -24,7 +24,13 @@ from oval_ros.mapping.obstacle_map import ObstacleMap, ObstacleMapConfig
 from oval_ros.mapping.scoring import CooccurrenceTable
 from oval_ros.memory.query import query_terms
 from oval_ros.memory.store import MemoryConfig, MemoryStore
-from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent, episode_seed
+from oval_ros.navigation.agent import (
+    AgentConfig,
+    AgentRun,
+    OvalAgent,
+    episode_seed,
+    unsure_goal,
+)
 from oval_ros.navigation.lifelong import LifelongConfig, LifelongState
 from oval_ros.navigation.percept import EpisodeOutcome, Percept
 from oval_ros.navigation.verification import VerificationResult
@@ -153,7 +159,8 @@ class InProcessSystem:
             if search.terms else ()
         if not terms:
             raise ValueError(f"goal {goal!r}: {search.describe()}")
-        run = AgentRun(agent, terms[0], terms[1:], search.modifiers)
+        run = AgentRun(agent, terms[0], terms[1:], search.modifiers,
+                       unsure_goal(search.known, search.competing))
         trajectory = [(start[0], start[1])]
         actions: list[Action] = []
         action = run.start(self._sense(collided=False))

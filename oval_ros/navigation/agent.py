@@ -187,11 +187,13 @@ class OvalAgent:
 
     # --- Algorithm 1 ----------------------------------------------------------------------
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
-            preferences: Sequence[str] = ()) -> Generator[Action | Motion, Percept,
-                                                          EpisodeOutcome]:
+            preferences: Sequence[str] = (), verify: bool = False
+            ) -> Generator[Action | Motion, Percept, EpisodeOutcome]:
         """The episode for one goal (see the module docstring for the protocol);
-        ``preferences``: the goal's modifiers, which rank candidates before C."""
+        ``preferences``: the goal's modifiers, which rank candidates before C; ``verify``:
+        verify before STOP even where ``use_verification`` is off (:func:`unsure_goal`)."""
         self._preferences = tuple(preferences)
+        self._verifying = self.config.use_verification or verify
         self._begin(goal, synonyms, percept)
         try:
             yield from self._level_camera()
@@ -276,7 +278,7 @@ class OvalAgent:
                 if (yield from self._go_to(spot, None, watch=None)) is not GoResult.ARRIVED:
                     break
             yield from self._face(candidate.xy)
-            if not self.config.use_verification:
+            if not self._verifying:
                 self._reason = EndReason.ARRIVED
                 return True
             check = yield from self._verify(candidate)
@@ -708,6 +710,13 @@ def _object_sizes(default: float) -> ObjectSizes:
     return ObjectSizes.load(default)
 
 
+def unsure_goal(known: bool, competing: Sequence[str]) -> bool:
+    """Whether a goal's resolution leaves it unsure what to stop at (unknown to every
+    synonym layer, or ambiguous between concepts): such a goal is verified before STOP even
+    with verification off, since a wrong resolution would otherwise end at the wrong object."""
+    return not known or len(competing) > 1
+
+
 def episode_seed(seed: int, goal_index: int) -> int:
     """The agent's seed for the ``goal_index``-th goal of a run seeded by ``seed``."""
     return seed * 100_003 + goal_index
@@ -717,11 +726,12 @@ class AgentRun:
     """One goal's episode as ``start(percept)`` then ``step(percept)`` calls."""
 
     def __init__(self, agent: OvalAgent, goal: str, synonyms: Sequence[str],
-                 preferences: Sequence[str] = ()) -> None:
+                 preferences: Sequence[str] = (), verify: bool = False) -> None:
         self.agent = agent
         self.goal = goal
         self.synonyms = list(synonyms)
         self.preferences = tuple(preferences)
+        self.verify = verify
         self.outcome: EpisodeOutcome | None = None
         self._gen: Generator[Action | Motion, Percept, EpisodeOutcome] | None = None
         self._last: Percept | None = None
@@ -736,7 +746,8 @@ class AgentRun:
         pose (None: over at once)."""
         if self._gen is not None:
             raise RuntimeError("AgentRun.start() called twice")
-        self._gen = self.agent.run(self.goal, self.synonyms, percept, self.preferences)
+        self._gen = self.agent.run(self.goal, self.synonyms, percept, self.preferences,
+                                   self.verify)
         self._last = percept
         return self._advance(None)
 

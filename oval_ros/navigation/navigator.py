@@ -23,7 +23,13 @@ from oval_ros.memory.entry import EvidenceConfig
 from oval_ros.memory.feed import MemoryFeed, MemoryUpdate
 from oval_ros.memory.query import QueryConfig
 from oval_ros.navigation.acceptance import ACCEPTED, RunningGoal, acceptance
-from oval_ros.navigation.agent import AgentConfig, AgentRun, OvalAgent, episode_seed
+from oval_ros.navigation.agent import (
+    AgentConfig,
+    AgentRun,
+    OvalAgent,
+    episode_seed,
+    unsure_goal,
+)
 from oval_ros.navigation.goal_runner import (
     FrameSync,
     GoalRunner,
@@ -105,7 +111,8 @@ class Navigator:
                           seed=episode_seed(self.setup.seed, self.goals_started),
                           table=self.table)
         self.goals_started += 1
-        return AgentRun(agent, answer.terms[0], answer.terms[1:], answer.modifiers)
+        return AgentRun(agent, answer.terms[0], answer.terms[1:], answer.modifiers,
+                        unsure_goal(answer.known, answer.competing))
 
     # -- inputs ------------------------------------------------------------------------
     def take_map(self, stamp: int, occ: OccupancyExport, clock_ns: int) -> None:
