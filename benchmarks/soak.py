@@ -3,8 +3,8 @@ node's RSS and the memory database's size sampled (see :mod:`oval_testing.soak`)
 
 Prints the goals as they end, then per node the RSS at ``--warmup`` minutes and at the end,
 the database size, the simulator's RSS after each reset and the machine. Targets: RSS
-growth < 10 % after the warm-up for every node, the simulator's RSS after the resets of
-later cycles through the worlds within 10 % of the first cycle's.
+growth < 10 % after the warm-up for every node, the simulator's RSS after the last cycle of
+resets through the worlds within 10 % of the first cycle after the warm-up.
 
 Run: source scripts/env.sh && python benchmarks/soak.py [--minutes 60] [--warmup 10]
      [--seed 0] [--domain-id 89] [--out reports/soak]
@@ -59,12 +59,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"memory database {result.samples[0].db_bytes} -> "
               f"{result.samples[-1].db_bytes} bytes")
     print("simulator RSS after each reset (world, MiB): "
-          + ", ".join(f"{w} {r / 1024:.0f}" for w, r in result.resets))
-    per_reset = reset_growth(result, len(WORLDS))
+          + ", ".join(f"{w} {r / 1024:.0f}" for _, w, r in result.resets))
+    per_reset = reset_growth(result, len(WORLDS), args.warmup * 60.0)
     if per_reset is None:
-        problems.append("fewer than two cycles through the worlds: growth per reset unknown")
+        problems.append("fewer than two cycles of resets after the warm-up: growth unknown")
     else:
-        print(f"simulator RSS after later resets / first cycle's: {per_reset:.3f}")
+        print(f"simulator RSS after the last cycle of resets / the first after the warm-up: "
+              f"{per_reset:.3f}")
         if per_reset >= LIMIT:
             problems.append(f"the simulator grows per reset ({per_reset:.3f})")
     print("targets: " + ("all met" if not problems else "; ".join(problems)))

@@ -8,9 +8,11 @@ the floor's categories, each starting where the last ended. Samples are taken ev
 ``period`` seconds by a thread that reads only ``/proc`` and the database file, and at
 every reset (the simulator's RSS right after it, to see growth per reset).
 
-What it reports (:func:`growth`): for every node its RSS at the first sample at or after
-``warmup`` seconds and at the end, and the ratio; the simulator's RSS after each reset of
-the second and later cycles through the worlds against the first cycle's.
+What it reports: for every node its RSS at the first sample at or after ``warmup`` seconds
+and at the end, and the ratio (:func:`growth`); the simulator's mean RSS after the resets of
+the last cycle through the worlds against the first cycle that began after the warm-up
+(:func:`reset_growth`: its cache of worlds fills during the first cycles, then a leak per
+reset would show as a rise from cycle to cycle).
 """
 
 from __future__ import annotations
@@ -50,11 +52,11 @@ class Sample:
 
 @dataclass
 class SoakResult:
-    """The run: samples, the simulator's RSS after each reset (world seed, KiB), goals and
-    successes, and the error that ended it early ('' = none)."""
+    """The run: samples, the simulator's RSS after each reset (seconds since the start, world
+    seed, KiB), goals and successes, and the error that ended it early ('' = none)."""
 
     samples: list[Sample] = field(default_factory=list)
-    resets: list[tuple[int, int]] = field(default_factory=list)
+    resets: list[tuple[float, int, int]] = field(default_factory=list)
     goals: int = 0
     successes: int = 0
     error: str = ""
@@ -77,14 +79,14 @@ def growth(result: SoakResult, warmup: float) -> dict[str, tuple[int, int, float
             for n in first.rss if n in last.rss and first.rss[n] > 0}
 
 
-def reset_growth(result: SoakResult, worlds: int) -> float | None:
-    """The simulator's mean RSS after the resets of later cycles through the ``worlds``
-    over the first cycle's (None: fewer than two cycles)."""
-    rss = [r for _, r in result.resets]
-    if len(rss) < 2 * worlds:
+def reset_growth(result: SoakResult, worlds: int, warmup: float) -> float | None:
+    """The simulator's mean RSS after the last ``worlds`` resets over the mean after the
+    first ``worlds`` resets that began at or after ``warmup`` s (None: fewer than two
+    cycles after the warm-up)."""
+    later = [rss for t, _, rss in result.resets if t >= warmup]
+    if len(later) < 2 * worlds:
         return None
-    first = sum(rss[:worlds]) / worlds
-    return (sum(rss[worlds:]) / len(rss[worlds:])) / first
+    return (sum(later[-worlds:]) / worlds) / (sum(later[:worlds]) / worlds)
 
 
 def run_soak(work: Path, duration: float, seed: int, domain_id: int,
@@ -121,7 +123,8 @@ def run_soak(work: Path, duration: float, seed: int, domain_id: int,
                 goals = lifelong_goals([o.category for o in world.objects if o.floor == 0],
                                        goals_per_group, seed + group)
                 client.start_group(world_seed, 0, 180.0)
-                result.resets.append((world_seed, rss_kib(graph.procs["sim_bridge"].pid) or 0))
+                result.resets.append((time.monotonic() - start, world_seed,
+                                      rss_kib(graph.procs["sim_bridge"].pid) or 0))
                 for i, goal in enumerate(goals):
                     if i:
                         client.continue_group(180.0)

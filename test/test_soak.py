@@ -26,9 +26,11 @@ def test_growth_counts_from_the_first_sample_after_the_warm_up() -> None:
     assert growth(result, 3000.0) == {}  # one sample after the warm-up: nothing to compare
 
 
-def test_growth_per_reset_compares_later_cycles_with_the_first() -> None:
-    flat = SoakResult(resets=[(4, 200), (5, 300), (4, 200), (5, 300)])
-    assert reset_growth(flat, 2) == pytest.approx(1.0)
-    leaking = SoakResult(resets=[(4, 200), (5, 200), (4, 260), (5, 280), (4, 300)])
-    assert reset_growth(leaking, 2) == pytest.approx(280 / 200)
-    assert reset_growth(SoakResult(resets=[(4, 200), (5, 200), (4, 260)]), 2) is None
+def test_growth_per_reset_compares_the_last_cycle_with_the_first_after_the_warm_up() -> None:
+    # The cache of worlds fills in the first cycles (before 600 s): not a leak.
+    filling = SoakResult(resets=[(0.0, 4, 190), (60.0, 5, 200), (700.0, 4, 240),
+                                 (800.0, 5, 250), (900.0, 4, 240), (1000.0, 5, 250)])
+    assert reset_growth(filling, 2, 600.0) == pytest.approx(1.0)
+    leaking = SoakResult(resets=[(t, 4, 200 + t / 10) for t in (600.0, 700.0, 800.0, 900.0)])
+    assert reset_growth(leaking, 2, 600.0) == pytest.approx(285 / 265)
+    assert reset_growth(leaking, 2, 700.0) is None  # one cycle after the warm-up
