@@ -257,8 +257,8 @@ class MotionScript:
         self.steps = 0
 
     def run(self, goal: str, synonyms: Sequence[str], percept: Percept,
-            preferences: Sequence[str] = ()) -> Generator[Action | Motion, Percept,
-                                                          EpisodeOutcome]:
+            preferences: Sequence[str] = (), verify: bool = False
+            ) -> Generator[Action | Motion, Percept, EpisodeOutcome]:
         self.percepts.append(percept)
         for motion in self.motions:
             while True:
