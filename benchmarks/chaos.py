@@ -9,7 +9,7 @@ the map rebuilt) and the machine. Goals are drawn (seeded) from the categories o
 floor's objects. See :mod:`oval_testing.chaos`.
 
 Run: source scripts/env.sh && python benchmarks/chaos.py [--goals 20] [--kills 3]
-     [--seed 0] [--world-seed 4] [--domain-id 88] [--out reports/chaos]
+     [--seed 0] [--world-seed 4] [--domain-id 48] [--out reports/chaos]
 Exit status 1 when a target is missed.
 """
 
@@ -37,7 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--world-seed", type=int, default=4)
     p.add_argument("--floor", type=int, default=0)
     p.add_argument("--resolution", default="320x240")
-    p.add_argument("--domain-id", type=int, default=88, help="private ROS_DOMAIN_ID")
+    p.add_argument("--domain-id", type=int, default=48,
+                   help="private ROS_DOMAIN_ID (below the test suite's 61-101)")
     p.add_argument("--out", type=Path, default=Path("reports") / "chaos")
     args = p.parse_args(argv)
     if args.goals < 1 or args.kills < 0:

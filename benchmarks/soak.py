@@ -7,7 +7,7 @@ growth < 10 % after the warm-up for every node, the simulator's RSS after the la
 resets through the worlds within 10 % of the first cycle after the warm-up.
 
 Run: source scripts/env.sh && python benchmarks/soak.py [--minutes 60] [--warmup 10]
-     [--seed 0] [--domain-id 89] [--out reports/soak]
+     [--seed 0] [--domain-id 49] [--out reports/soak]
 Exit status 1 when a target is missed.
 """
 
@@ -37,7 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--warmup", type=float, default=10.0, help="minutes before growth counts")
     p.add_argument("--period", type=float, default=30.0, help="seconds between samples")
     p.add_argument("--seed", type=int, default=0, help="goals, labeller and agent")
-    p.add_argument("--domain-id", type=int, default=89, help="private ROS_DOMAIN_ID")
+    p.add_argument("--domain-id", type=int, default=49,
+                   help="private ROS_DOMAIN_ID (below the test suite's 61-101)")
     p.add_argument("--out", type=Path, default=Path("reports") / "soak")
     args = p.parse_args(argv)
     if args.minutes <= 0 or not 0 <= args.warmup < args.minutes:
