@@ -59,6 +59,13 @@ class Method:
     overrides: Mapping[str, Any]
 
 
+def get_path(obj: Any, path: str) -> Any:
+    """The field at dotted ``path`` of a nested dataclass."""
+    for name in path.split("."):
+        obj = getattr(obj, name)
+    return obj
+
+
 # The benchmark's base has every component on, so that each ablation switches one off; the
 # nodes' defaults (AgentConfig()) leave off what did not pay on two dataset seeds (docs/
 # method.md): the method "oval-default" is them.
@@ -71,9 +78,7 @@ EVERY_COMPONENT: Mapping[str, Any] = {
 METHODS: dict[str, Method] = {m.name: m for m in (
     Method("oval", "everything on", {}),
     Method("oval-default", "the nodes' defaults: nearest frontier, STOP on arrival", {
-        "system.agent.use_verification": False,
-        "system.agent.frontier_policy": FrontierPolicy.NEAREST,
-        "system.agent.verification.min_phi": 0.0,
+        path: get_path(MethodConfig(), path) for path in EVERY_COMPONENT
     }),
     Method("vlfm-like", "map and memory reset at each goal, no o_s", {
         "system.lifelong.reset_between_goals": True,

@@ -145,6 +145,11 @@ _TILTED_SWEEP: tuple[tuple[Action, bool], ...] = (
 )
 
 
+def _view_of(p: Percept) -> View:
+    """A percept as verification's view: its detections, image size and pose."""
+    return View(p.detections, p.image_width, p.image_height, (p.x, p.y, p.yaw))
+
+
 # Continuous mode: a blocked motion marks obstacles this far to each side of the heading too.
 _BUMP_SPREAD = math.radians(45.0)
 
@@ -573,7 +578,7 @@ class OvalAgent:
     def _keep_view(self, views: list[View], images: list[NDArray[np.uint8]],
                    percept: Percept | None = None) -> None:
         p = percept or self._now
-        views.append(View(p.detections, p.image_width, p.image_height, (p.x, p.y, p.yaw)))
+        views.append(_view_of(p))
         if p.rgb is not None:
             images.append(p.rgb)
 
@@ -679,8 +684,8 @@ class OvalAgent:
         """Keep the percept; the footprint P_τ gains the position when it changed (a turn in
         place adds nothing, so o_f counts places, not time spent there)."""
         self._percept = percept
-        self._recent.append(View(percept.detections, percept.image_width,
-                                 percept.image_height, (percept.x, percept.y, percept.yaw)))
+        if self._recent.maxlen:
+            self._recent.append(_view_of(percept))
         self.lifelong.searched.observe(percept.x, percept.y, percept.yaw,
                                        self.view.obstacle_map())
         if not self._trajectory or self._trajectory[-1] != percept.xy:
