@@ -147,3 +147,25 @@ def test_a_failed_commit_never_leaves_an_uncommitted_change_shown(
     assert state(restarted.entries()) == state(store.entries())
     restarted.close()
     db.close()
+
+
+def test_a_frame_is_one_transaction(tmp_path: Path) -> None:
+    db = MemoryDB(tmp_path / "m.db")
+    statements: list[str] = []
+    db._conn.set_trace_callback(statements.append)
+    store = MemoryStore()
+    store.db = db
+    store.insert_detections(RGB, DEPTH, K, POSE, APART, 0.0)  # two inserts
+    store.insert_detections(RGB, DEPTH, K, POSE, SPANNING, 1.0)  # a merge and a delete
+    assert statements.count("COMMIT") == 2  # one WAL sync per frame, not one per write
+    assert state(store.entries()) == state(db.load_scene("default"))
+
+
+def test_a_failure_inside_a_frame_keeps_none_of_its_writes(tmp_path: Path) -> None:
+    db = FailingDB(tmp_path / "m.db", fail_at=2)  # the frame's second insert
+    store = MemoryStore()
+    store.db = db
+    with pytest.raises(sqlite3.OperationalError, match="injected"):
+        store.insert_detections(RGB, DEPTH, K, POSE, APART, 0.0)
+    assert db.load_scene("default") == [] and store.entries() == []
+    assert store.next_id == db.next_id() == 1

@@ -1,11 +1,13 @@
-"""SQLite persistence of the memory: every insert, merge and removal is one transaction.
+"""SQLite persistence of the memory: each camera frame's inserts and merges, and every other
+change (a removal, a discount), is one transaction.
 
 Journal: WAL. ``synchronous`` defaults to FULL. In WAL mode both FULL and NORMAL keep the
 database consistent after SIGKILL or power loss, and both keep every committed
 transaction after SIGKILL (the WAL is in the OS page cache when COMMIT returns). Only FULL
 also keeps the last commits through a power cut, because it fsyncs the WAL at every
-commit; NORMAL may roll them back. The memory commits a handful of rows per camera frame,
-so the fsync is affordable (see benchmarks/bench_memory.py) and FULL is the default.
+commit; NORMAL may roll them back. A frame's writes go in one transaction
+(:meth:`MemoryDB.batch`), so one fsync a frame is affordable (see benchmarks/bench_memory.py)
+and FULL is the default.
 
 Schema (version :data:`SCHEMA_VERSION`): ``meta(key, value)`` holds ``schema_version`` and
 ``next_id`` (the entry-id counter, so ids are deterministic across runs); ``entries`` one
@@ -96,6 +98,7 @@ class MemoryDB:
             raise ValueError(f"synchronous must be FULL, NORMAL or EXTRA, not {synchronous}")
         self.path = str(path)
         self._conn = sqlite3.connect(self.path, isolation_level=None)
+        self._batch_depth = 0  # > 0 inside batch(): writes join its one transaction
         self._conn.execute("PRAGMA journal_mode=WAL")
         self._conn.execute(f"PRAGMA synchronous={synchronous}")
         self._conn.execute("PRAGMA foreign_keys=ON")
@@ -142,7 +145,21 @@ class MemoryDB:
              for eid, label, conf, obs, hist in rows])
 
     @contextmanager
+    def batch(self) -> Iterator[None]:
+        """Every write inside is one transaction, committed (one WAL sync) at the end or
+        rolled back whole when the block raises: a camera frame's inserts and merges."""
+        with self._transaction():
+            self._batch_depth += 1
+            try:
+                yield
+            finally:
+                self._batch_depth -= 1
+
+    @contextmanager
     def _transaction(self) -> Iterator[sqlite3.Connection]:
+        if self._batch_depth:  # the enclosing batch commits or rolls back
+            yield self._conn
+            return
         self._conn.execute("BEGIN IMMEDIATE")
         try:
             yield self._conn

@@ -224,9 +224,14 @@ class MemoryStore:
     def _committed(self) -> Iterator[None]:
         """Changes made inside either are all committed or, when a commit fails (disk
         full, a PNG that does not encode), replaced by what the database holds: entries
-        merged or discounted in memory before their failed commit must not be shown."""
+        merged or discounted in memory before their failed commit must not be shown. The
+        block's writes are one transaction: a failure keeps none of them."""
         try:
-            yield
+            if self.db is None:
+                yield
+            else:
+                with self.db.batch():
+                    yield
         except Exception:
             if self.db is not None:
                 self._next_id = self.db.next_id()

@@ -20,7 +20,6 @@ from numpy.typing import NDArray
 from oval_interfaces.msg import FrontierArray, MemoryEntryArray, NavigationStatus
 from oval_interfaces.srv import EvaluateStop, MemoryStore, RequestGoal, SimReset
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
@@ -30,6 +29,7 @@ from oval_ros import qos
 from oval_ros.benchmark.memory_quality import seen_pixels
 from oval_ros.mapping.obstacle_map import OccupancyExport
 from oval_ros.memory.feed import MemoryFeed
+from oval_ros.node_kit.common import default_executor
 from oval_ros.ros_convert import (
     ConversionError,
     image_to_numpy,
@@ -91,7 +91,7 @@ class MissionClient:
         # rclpy's own handler lost a SIGINT that arrived while this client was starting.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("oval_mission", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = default_executor(self.context)
         self.executor.add_node(self.node)
         n = self.node
         self.status: list[NavigationStatus] = []

@@ -25,6 +25,7 @@ from rcl_interfaces.msg import (
     IntegerRange,
     ParameterDescriptor,
 )
+from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -199,10 +200,35 @@ class StopRequest:
 STOP_POLL_S = 0.1
 
 
+# The executor every node spins: "events" (the default) is rclpy's C++ EventsExecutor
+# where this rclpy has it (the pinned 7.1.6 does); "single_threaded" is rclpy's Python
+# SingleThreadedExecutor, whose wait set is rebuilt in Python at every wake: over the
+# mission's 219 steps a node spent twice the CPU in it (benchmarks/bench_system.py).
+EXECUTOR_ENV = "OVAL_EXECUTOR"
+EXECUTORS = ("events", "single_threaded")
+
+
+def default_executor(context: Context | None = None) -> Executor:
+    """The executor :data:`EXECUTOR_ENV` names (``events`` when unset) on ``context`` (the
+    default context when None); rclpy's SingleThreadedExecutor where this rclpy has no
+    EventsExecutor. An unknown name is a ValueError: a typo must not silently change how
+    every node runs."""
+    name = os.environ.get(EXECUTOR_ENV, "").strip() or EXECUTORS[0]
+    if name not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={name!r}: expected one of {', '.join(EXECUTORS)}")
+    if name == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            return SingleThreadedExecutor(context=context)
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def run_node(
     factory: Callable[[], Node],
     args: list[str] | None = None,
-    executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
+    executor_factory: Callable[[], Executor] = default_executor,
 ) -> None:
     """Init rclpy, spin the node until SIGINT, SIGTERM or external shutdown, then clean up.
 
@@ -219,7 +245,9 @@ def run_node(
         node = factory()
         executor = executor_factory()
         executor.add_node(node)
-        while not stop.requested:
+        # The EventsExecutor returns from spin_once when the context is shut down
+        # elsewhere instead of raising ExternalShutdownException: ok() ends that loop too.
+        while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=STOP_POLL_S)
     except ExternalShutdownException:
         pass
