@@ -31,7 +31,6 @@
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-sklearn</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pil</exec_depend>
@@ -42,6 +41,7 @@
   pip: ray (oval_benchmark -executor ray, optional) -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-sklearn</test_depend>  <!-- the frontier DBSCAN's reference -->
   <test_depend>action_msgs</test_depend>
 
   <export>

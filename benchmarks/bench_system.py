@@ -5,10 +5,13 @@ the in-process harness (:class:`~oval_ros.benchmark.episode.BenchSystem`: the ha
 the benchmark's per-module stopwatches) and through the graph of installed executables as
 ``oval_mission`` starts and drives it (:class:`~oval_ros.mission.graph.NodeGraph`,
 :class:`~oval_ros.mission.client.MissionClient`). Step time is the time from one frame to
-the next (the first step of a goal left out, in both). During the ROS run a probe node (own
-context, executor and thread) takes every topic of the graph raw, reads stamps and sequence
-lengths from the CDR bytes without decoding, and keeps per frame stamp and topic the
-publisher's DDS source timestamp and the arrival time here: the hop profile comes from those.
+the next (the first step of a goal left out, in both). The graph runs twice. A probe node
+(own context, executor and thread) takes topics raw, reads stamps and sequence lengths from
+the CDR bytes without decoding, and keeps per frame stamp and topic the publisher's DDS
+source timestamp and the arrival time here. In the first run it takes /clock, camera/pose and
+navigation/status only: the step times and the ratio come from that run. In the second it
+takes every topic of the graph, three images a frame included, which costs the 2-core
+machine CPU the graph needs: the hop profile and the nodes' CPU come from that run.
 
 Run: source scripts/env.sh && python benchmarks/bench_system.py [--quick] [--json PATH]
 (without PYTHONPATH=., so the in-process harness runs the installed package, as the nodes do).
@@ -69,6 +72,9 @@ PROBED: tuple[tuple[str, str, bool, str], ...] = (
 STATUS = "navigation/status"
 FRAME_TOPICS = tuple(t for t, *_ in PROBED if t != STATUS)
 CLOCK, POSE, INFO = "/clock", "camera/pose", "camera/camera_info"
+# What the timing run probes: a frame's start and the navigation's answer, small messages.
+LIGHT = (CLOCK, POSE, STATUS)
+EVERY_TOPIC = tuple(t for t, *_ in PROBED)
 SEG, DEPTH, RGB = ("camera/segmentation/image_raw", "camera/depth/image_raw",
                    "camera/color/image_raw")
 DETECTIONS, MAP, FRONTIERS = "detections", "map", "frontiers"
@@ -189,10 +195,10 @@ class TopicLog:
 
 
 class Probe:
-    """An rclpy node on a private context subscribed raw to every topic of :data:`PROBED`,
+    """An rclpy node on a private context subscribed raw to ``topics`` (of :data:`PROBED`),
     spun by a thread of its own once :meth:`start` is called."""
 
-    def __init__(self) -> None:
+    def __init__(self, topics: Sequence[str]) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -211,7 +217,8 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.logs: dict[str, TopicLog] = {}
-        for topic, type_name, counted, delivery in PROBED:
+        self.topics = tuple(topics)
+        for topic, type_name, counted, delivery in (p for p in PROBED if p[0] in self.topics):
             # MemoryEntryArray: session and revision (2 x uint64) before its entries.
             self.logs[topic] = TopicLog(counted, 16 if topic in (CHANGES, ENTRIES) else 0)
             # rclpy passes the message info to a callback that takes two arguments.
@@ -225,7 +232,7 @@ class Probe:
         """Spin here until every probed topic has a publisher (TimeoutError after
         ``timeout`` s)."""
         deadline = time.monotonic() + timeout
-        while missing := [t for t, *_ in PROBED if self.node.count_publishers(t) == 0]:
+        while missing := [t for t in self.topics if self.node.count_publishers(t) == 0]:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"probe: no publisher of {missing}")
             self.executor.spin_once(timeout_sec=0.05)
@@ -304,6 +311,12 @@ def run_inprocess(args: argparse.Namespace) -> list[GoalRun]:
     return runs
 
 
+def cpu_ms_per_step(run: RosRun) -> dict[str, float]:
+    """CPU ms per step of each process over a ROS run's goals."""
+    steps = max(sum(r.steps for r in run.goals), 1)
+    return {n: 1e3 * v / steps for n, v in run.cpu_s.items()}
+
+
 @dataclass
 class RosRun:
     """The ROS run: per goal, the probe's logs, goal windows (ns, system clock), CPU."""
@@ -316,8 +329,10 @@ class RosRun:
     error: str = ""
 
 
-def run_ros(args: argparse.Namespace, work: Path, say: Callable[[str], None]) -> RosRun:
-    """The goals through the graph of installed executables, probed."""
+def run_ros(args: argparse.Namespace, work: Path, say: Callable[[str], None],
+            topics: Sequence[str]) -> RosRun:
+    """The goals through the graph of installed executables, ``topics`` probed."""
+    work.mkdir(parents=True, exist_ok=True)
     env = ros_environment(args.domain_id, work / "ros_log")
     env["ROS_HOME"] = str(work / "ros_home")
     os.environ.update(env)  # this process's contexts use the same settings
@@ -333,7 +348,7 @@ def run_ros(args: argparse.Namespace, work: Path, say: Callable[[str], None]) ->
         graph.start()
         client = MissionClient()
         client.wait_ready(120.0)
-        probe = Probe()  # after wait_ready: it must not count as one of the streams' readers
+        probe = Probe(topics)  # after wait_ready: it must not count as one of the streams' readers
         probe.wait_matched(60.0)
         probe.start()
         run.logs = probe.logs
@@ -399,7 +414,7 @@ class Frame:
 def goal_frames(run: RosRun) -> list[Frame]:
     """The frames published while a goal ran (the start frame of each goal left out)."""
     first: dict[str, dict[int, Arrival]] = {}
-    for topic in FRAME_TOPICS:
+    for topic in (t for t in FRAME_TOPICS if t in run.logs):
         by_stamp: dict[int, Arrival] = {}
         for a in run.logs[topic].arrivals:
             by_stamp.setdefault(a.stamp_ns, a)
@@ -408,7 +423,7 @@ def goal_frames(run: RosRun) -> list[Frame]:
     statuses = sorted(run.logs[STATUS].arrivals, key=lambda a: a.source_ns)
     frames: list[Frame] = []
     for stamp in stamps:
-        parts = {t: first[t][stamp] for t in FRAME_TOPICS if stamp in first[t]}
+        parts = {t: by[stamp] for t, by in first.items() if stamp in by}
         probe = Frame(stamp, -1, parts)
         t = probe.start("arrival")
         goal = next((g for g, (b, e) in enumerate(run.windows) if b <= t <= e), -1)
@@ -615,49 +630,59 @@ def main(argv: list[str] | None = None) -> int:
     modules = {m: sum(r.modules_ms[m] * r.steps for r in inproc) / steps for m in TIMED_MODULES}
     say("  modules, ms/step: " + ", ".join(f"{m} {v:.1f}" for m, v in modules.items()))
     say(f"load average after the in-process run: {load_average()}")
-    ros = run_ros(args, work, say)
-    frames = goal_frames(ros) if ros.logs else []
-    for g, r in enumerate(ros.goals):
-        r.step_ms = ros_step_ms(frames, g)
+    say("ROS, probing /clock, camera/pose and navigation/status (the timing run):")
+    ros = run_ros(args, work / "timing", say, LIGHT)
+    say("ROS, probing every topic (the hop profile's run):")
+    probed = run_ros(args, work / "probed", say, EVERY_TOPIC)
     out.update(inprocess={"goals": [asdict(r) for r in inproc], "total": in_total,
                           "modules_ms_per_step": modules})
-    code = 0
-    if ros.error:
-        say(f"ROS run failed: {ros.error} (logs in {work / 'logs'})")
-        code = 2
-    ros_total = goal_table(f"ROS graph (start-up {ros.startup_s:.1f} s):", ros.goals, say)
-    same = [a.identity() == b.identity() for a, b in zip(inproc, ros.goals, strict=False)]
-    if len(ros.goals) == len(inproc) and all(same):
-        say("same steps, outcome, success and memory use on both: yes")
-    else:
-        code = code or 1
-        for a, b in zip(inproc, ros.goals, strict=False):
-            if a.identity() != b.identity():
-                say(f"  DIFFER {a.goal!r}: in-process {a.identity()} vs ROS {b.identity()} "
-                    "(steps, outcome, success, memory used)")
-    ratio = {k: ros_total[k] / in_total[k] if in_total[k] else math.nan
-             for k in ("median", "mean")}
-    say(f"ratio ROS / in-process per step: median {ratio['median']:.2f}x, "
-        f"mean {ratio['mean']:.2f}x (target <= 1.5x)")
+    code, totals, ratios, frames = 0, {}, {}, []
+    for name, run in (("timing run", ros), ("every topic probed", probed)):
+        frames = goal_frames(run) if run.logs else []
+        for g, r in enumerate(run.goals):
+            r.step_ms = ros_step_ms(frames, g)
+        if run.error:
+            say(f"ROS run ({name}) failed: {run.error} (logs in {work})")
+            code = 2
+        totals[name] = goal_table(f"ROS graph, {name} (start-up {run.startup_s:.1f} s):",
+                                  run.goals, say)
+        same = [a.identity() == b.identity() for a, b in zip(inproc, run.goals, strict=False)]
+        if len(run.goals) == len(inproc) and all(same):
+            say("same steps, outcome, success and memory use as in-process: yes")
+        else:
+            code = code or 1
+            for a, b in zip(inproc, run.goals, strict=False):
+                if a.identity() != b.identity():
+                    say(f"  DIFFER {a.goal!r}: in-process {a.identity()} vs ROS "
+                        f"{b.identity()} (steps, outcome, success, memory used)")
+        ratios[name] = {k: totals[name][k] / in_total[k] if in_total[k] else math.nan
+                        for k in ("median", "mean")}
+        say(f"ratio ROS ({name}) / in-process per step: median "
+            f"{ratios[name]['median']:.2f}x, mean {ratios[name]['mean']:.2f}x "
+            "(target <= 1.15x for the timing run)")
+    # From here on, the run with every topic probed: its frames are the last ones read.
     table = hop_table(frames)
     say(f"ROS hop profile over {len(frames)} frames (publish = DDS source timestamps; "
         "arrival = at the probe):")
     print_hops(table, say)
-    steps_ros = max(sum(r.steps for r in ros.goals), 1)
-    say("CPU per step (ms): " + ", ".join(f"{n} {1e3 * v / steps_ros:.0f}"
-                                          for n, v in ros.cpu_s.items()))
-    unreadable = {t: log.unreadable for t, log in ros.logs.items() if log.unreadable}
+    say("CPU per step (ms), timing run / every topic probed: " + ", ".join(
+        f"{n} {cpu_ms_per_step(ros)[n]:.0f} / {cpu_ms_per_step(probed).get(n, math.nan):.0f}"
+        for n in cpu_ms_per_step(ros)))
+    unreadable = {t: log.unreadable for t, log in probed.logs.items() if log.unreadable}
     if unreadable:
         say(f"  probe: unreadable messages {unreadable}")
     say("memory over the ROS run (size from memory/entries, bytes of memory/changes):")
     growth = memory_growth(frames)
     growth_summary = print_growth(growth, say)
     say(f"load average at end: {load_average()}")
-    out.update(ros={"goals": [asdict(r) for r in ros.goals], "total": ros_total,
-                    "startup_s": ros.startup_s, "error": ros.error,
-                    "cpu_ms_per_step": {n: 1e3 * v / steps_ros for n, v in ros.cpu_s.items()}},
-               same_steps=bool(same) and all(same) and len(same) == len(inproc),
-               ratio=ratio, hops=table, frames=frame_offsets(frames), memory_entries=growth,
+    for key, run, name in (("ros", ros, "timing run"),
+                           ("ros_probed", probed, "every topic probed")):
+        out[key] = {"goals": [asdict(r) for r in run.goals], "total": totals[name],
+                    "startup_s": run.startup_s, "error": run.error,
+                    "cpu_ms_per_step": cpu_ms_per_step(run)}
+    out.update(same_steps=code == 0, ratio=ratios["timing run"],
+               ratio_probed=ratios["every topic probed"], hops=table,
+               frames=frame_offsets(frames), memory_entries=growth,
                memory_growth=growth_summary, load_end=os.getloadavg())
     if args.json is not None:
         args.json.write_text(json.dumps(out, indent=1, allow_nan=True))

@@ -1,4 +1,5 @@
-"""benchmarks/bench_system.py: its CDR reading, and one tiny run of both harnesses."""
+"""benchmarks/bench_system.py: its CDR reading, and one tiny run of both harnesses (the graph
+twice: lightly probed for the timing, every topic probed for the hops)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,10 @@ def test_tiny_run_same_steps(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     figures = json.loads(out.read_text())
     assert figures["same_steps"]
-    assert figures["ros"]["goals"][0]["steps"] == figures["inprocess"]["goals"][0]["steps"]
+    steps = figures["inprocess"]["goals"][0]["steps"]
+    # The timing run (a light probe) and the hop profile's run (every topic) alike.
+    assert figures["ros"]["goals"][0]["steps"] == figures["ros_probed"]["goals"][0]["steps"]
+    assert figures["ros"]["goals"][0]["steps"] == steps
+    assert figures["ratio"]["median"] > 0 and figures["ratio_probed"]["median"] > 0
     assert figures["hops"]["frame published -> next /clock (whole step)"]["source"]["n"] > 0
     assert figures["memory_entries"], "memory/entries was probed"

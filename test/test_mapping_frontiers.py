@@ -12,6 +12,7 @@ from oval_ros.mapping.frontiers import (
     Frontier,
     TriedFrontiers,
     TriedFrontiersConfig,
+    dbscan_cells,
     extract_frontiers,
     frontier_mask,
 )
@@ -95,3 +96,45 @@ def test_tried_frontier_in_the_loop(room_map: ObstacleMap) -> None:
     for f in offered:
         tried.add(f.position)
     assert tried.filter(extract_frontiers(room_map, (0.0, 0.0))) == []
+
+
+def frontier_like_cells(rng: np.random.Generator, density: float) -> tuple[np.ndarray, ...]:
+    """Thin random curves and scattered specks on a 60 x 80 grid: (rows, cols)."""
+    mask = rng.random((60, 80)) < density
+    for _ in range(4):
+        r, c = int(rng.integers(0, 60)), int(rng.integers(0, 80))
+        for _ in range(int(rng.integers(5, 60))):
+            mask[r, c] = True
+            r = int(np.clip(r + rng.integers(-1, 2), 0, 59))
+            c = int(np.clip(c + rng.integers(-1, 2), 0, 79))
+    return np.nonzero(mask)
+
+
+@pytest.mark.parametrize(("eps", "min_samples"), [(0.15, 3), (0.15, 1), (0.1, 4), (0.12, 2),
+                                                  (0.25, 6), (0.17, 3), (1.0, 5)])
+def test_grid_dbscan_labels_as_scikit_learn_does(eps: float, min_samples: int) -> None:
+    from sklearn.cluster import DBSCAN
+
+    rng = np.random.default_rng(int(eps * 100) + min_samples)
+    resolution, anchor = 0.05, np.array([-12.35, 7.1])  # a map's cell size and odd origin
+    eps_cells = eps / resolution
+    for density in (0.004, 0.016, 0.04, 0.1):
+        rows, cols = frontier_like_cells(rng, density)
+        # On integer cell coordinates every distance is exact: the reference.
+        cells = np.stack([cols, rows], axis=-1).astype(np.float64)
+        reference = DBSCAN(eps=round(eps_cells, 9), min_samples=min_samples).fit_predict(cells)
+        got = dbscan_cells(rows, cols, eps_cells, min_samples)
+        np.testing.assert_array_equal(got, reference)
+        if abs(eps_cells - round(eps_cells)) > 1e-6:
+            # Metres on the cell centres, as the map has them. Where eps is a whole number
+            # of cells, pairs exactly eps apart fall either side of it by rounding there.
+            xy = (cells + 0.5) * resolution + anchor
+            metres = DBSCAN(eps=eps, min_samples=min_samples).fit_predict(xy)
+            np.testing.assert_array_equal(got, metres)
+
+
+def test_grid_dbscan_of_nothing_and_of_specks() -> None:
+    none = np.zeros(0, np.int64)
+    assert dbscan_cells(none, none, 3.0, 3).size == 0
+    specks = np.array([0, 10, 20])
+    np.testing.assert_array_equal(dbscan_cells(specks, specks, 3.0, 2), [-1, -1, -1])

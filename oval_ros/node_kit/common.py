@@ -201,22 +201,31 @@ STOP_POLL_S = 0.1
 
 
 # The executor every node spins: "events" (the default) is rclpy's C++ EventsExecutor
-# where this rclpy has it (the pinned 7.1.6 does); "single_threaded" is rclpy's Python
-# SingleThreadedExecutor, whose wait set is rebuilt in Python at every wake: over the
-# mission's 219 steps a node spent twice the CPU in it (benchmarks/bench_system.py).
+# where this rclpy has it (the pinned 7.1.6 does) and it can serve the node;
+# "single_threaded" is rclpy's Python SingleThreadedExecutor, whose wait set is rebuilt in
+# Python at every wake: over the mission's 219 steps the navigation node spent 2.4x the CPU
+# in it (benchmarks/bench_system.py). rclpy 7.1's EventsExecutor serves coroutine actions
+# but neither guard conditions (RuntimeError) nor coroutine services (TypeError): a node
+# with either (the detector, the base controller) keeps the SingleThreadedExecutor.
 EXECUTOR_ENV = "OVAL_EXECUTOR"
 EXECUTORS = ("events", "single_threaded")
 
 
-def default_executor(context: Context | None = None) -> Executor:
+def events_can_serve(node: Node) -> bool:
+    """Whether rclpy's EventsExecutor can run every callback of ``node``."""
+    return not list(node.guards) and not any(
+        inspect.iscoroutinefunction(s.callback) for s in node.services)
+
+
+def default_executor(context: Context | None = None, node: Node | None = None) -> Executor:
     """The executor :data:`EXECUTOR_ENV` names (``events`` when unset) on ``context`` (the
-    default context when None); rclpy's SingleThreadedExecutor where this rclpy has no
-    EventsExecutor. An unknown name is a ValueError: a typo must not silently change how
-    every node runs."""
+    default context when None), for ``node`` when given; rclpy's SingleThreadedExecutor
+    where this rclpy has no EventsExecutor or it cannot serve the node. An unknown name is
+    a ValueError: a typo must not silently change how every node runs."""
     name = os.environ.get(EXECUTOR_ENV, "").strip() or EXECUTORS[0]
     if name not in EXECUTORS:
         raise ValueError(f"{EXECUTOR_ENV}={name!r}: expected one of {', '.join(EXECUTORS)}")
-    if name == "events":
+    if name == "events" and (node is None or events_can_serve(node)):
         try:
             from rclpy.experimental import EventsExecutor
         except ImportError:
@@ -225,11 +234,7 @@ def default_executor(context: Context | None = None) -> Executor:
     return SingleThreadedExecutor(context=context)
 
 
-def run_node(
-    factory: Callable[[], Node],
-    args: list[str] | None = None,
-    executor_factory: Callable[[], Executor] = default_executor,
-) -> None:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Init rclpy, spin the node until SIGINT, SIGTERM or external shutdown, then clean up.
 
     A stop signal at any moment (see :class:`StopRequest`) lets the running callback or
@@ -243,7 +248,7 @@ def run_node(
     executor: Executor | None = None
     try:
         node = factory()
-        executor = executor_factory()
+        executor = default_executor(node=node)
         executor.add_node(node)
         # The EventsExecutor returns from spin_once when the context is shut down
         # elsewhere instead of raising ExternalShutdownException: ok() ends that loop too.

@@ -24,10 +24,6 @@ from oval_interfaces.msg import FrontierArray
 from oval_interfaces.srv import MapFile
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
-
-# Frontier extraction imports scikit-learn on first use (seconds); this node extracts at
-# every map update, so it pays at start-up rather than stalling its first frame.
-from sklearn import cluster  # noqa: F401
 from std_msgs.msg import ColorRGBA, Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
