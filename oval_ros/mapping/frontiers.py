@@ -77,8 +77,8 @@ def dbscan_cells(rows: IntArray, cols: IntArray, eps_cells: float,
     the order of their first core, a border cell takes the lowest-numbered cluster of a
     core in reach, and the rest is noise (-1). Distances are taken between whole cell
     indices, so they are exact: two centres exactly ``eps_cells`` apart are neighbours
-    (scikit-learn on metres decides those by rounding). 0.3 ms a frame for the main job's
-    ~340 frontier cells, scikit-learn 1.85 ms (same labels on all 221 frames)."""
+    (scikit-learn on metres decides those by rounding). 0.56 ms a frame for the main job's
+    ~340 frontier cells, scikit-learn 2.0 ms (same labels on all 221 frames)."""
     n = int(rows.size)
     labels = np.full(n, -1, dtype=np.int64)
     if n == 0:
