@@ -204,9 +204,10 @@ STOP_POLL_S = 0.1
 # where this rclpy has it (the pinned 7.1.6 does) and it can serve the node;
 # "single_threaded" is rclpy's Python SingleThreadedExecutor, whose wait set is rebuilt in
 # Python at every wake: over the mission's 219 steps the navigation node spent 15 ms of CPU
-# a step on it instead of 9 (benchmarks/bench_system.py). rclpy 7.1's EventsExecutor serves coroutine actions
-# but neither guard conditions (RuntimeError) nor coroutine services (TypeError): a node
-# with either (the detector, the base controller) keeps the SingleThreadedExecutor.
+# a step on it instead of 9 (benchmarks/bench_system.py). rclpy 7.1's EventsExecutor
+# serves coroutine actions but neither guard conditions (RuntimeError) nor coroutine
+# services (TypeError): a node with either (the detector, the base controller) keeps the
+# SingleThreadedExecutor.
 EXECUTOR_ENV = "OVAL_EXECUTOR"
 EXECUTORS = ("events", "single_threaded")
 
