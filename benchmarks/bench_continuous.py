@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resolution", default="320x240")
     p.add_argument("--max-steps", type=int, default=500)
     p.add_argument("--detector-latency", type=float, default=0.2)
-    p.add_argument("--domain-id", type=int, default=74)
+    p.add_argument("--domain-id", type=int, default=44)
     p.add_argument("--json", type=Path, default=None, help="write every run's summary here")
     p.add_argument("--work", type=Path, default=None,
                    help="keep each run's report folder here (default: a temporary folder)")

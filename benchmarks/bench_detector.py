@@ -207,7 +207,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=30, help="in-process frames per latency")
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ["ROS_DOMAIN_ID"] = str(90 + os.getpid() % 10)  # off the shared default
+    os.environ["ROS_DOMAIN_ID"] = str(10 + os.getpid() % 10)  # off the shared default
     print(f"machine: {machine()}")
     print(f"frames: {WIDTH}x{HEIGHT} rgb8, PNG, 2 boxes per reply; camera at "
           f"{args.rate:g} Hz for {args.seconds:g} s per latency")

@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--latencies", default="0.2,1,2",
                    help="detector latencies of the rehearsals (s, comma-separated)")
     p.add_argument("--no-stepped", action="store_true", help="skip the stepped baseline")
-    p.add_argument("--domain-id", type=int, default=73)
+    p.add_argument("--domain-id", type=int, default=43)
     p.add_argument("--json", type=Path, default=None, help="write every run's summary here")
     p.add_argument("--work", type=Path, default=None,
                    help="keep each run's report folder (logs, pictures) here (default: a "

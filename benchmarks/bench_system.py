@@ -583,8 +583,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help=f"step budget per goal (default 500; --quick: {QUICK_STEPS})")
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK_GOALS} goals of {QUICK_STEPS} steps at most")
-    p.add_argument("--domain-id", type=int, default=77,
-                   help="private ROS_DOMAIN_ID of the graph (0-101; default 77)")
+    p.add_argument("--domain-id", type=int, default=47,
+                   help="private ROS_DOMAIN_ID of the graph (0-101; default 47)")
     p.add_argument("--goal-timeout", type=float, default=900.0,
                    help="wall-clock seconds allowed per goal over ROS")
     p.add_argument("--json", type=Path, default=None, help="write the figures here")

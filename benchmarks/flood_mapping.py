@@ -11,7 +11,7 @@ frames published and handled in the period, the lag (frames published after the 
 handled one) and the mapping process's resident set size.
 
 Run: source scripts/env.sh && python benchmarks/flood_mapping.py [--duration 90]
-     [--every 30] [--rate 30] [--width 640 --height 480] [--stride 1] [--domain-id 89]
+     [--every 30] [--rate 30] [--width 640 --height 480] [--stride 1] [--domain-id 59]
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
     p.add_argument("--stride", type=int, default=1, help="the node's pixel_stride")
-    p.add_argument("--domain-id", type=int, default=89)
+    p.add_argument("--domain-id", type=int, default=59)
     p.add_argument("--json", type=Path, default=None, help="write the periods here")
     args = p.parse_args(argv)
     if not (0 <= args.domain_id <= 101 and args.rate > 0 and args.every > 0

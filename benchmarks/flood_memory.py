@@ -10,7 +10,7 @@ period (a frame is handled when memory/changes comes out with its stamp), the la
 published after the newest handled one) and the memory process's resident set size.
 
 Run: source scripts/env.sh && python benchmarks/flood_memory.py [--duration 180]
-     [--every 30] [--rate 30] [--width 640 --height 480] [--reliable] [--domain-id 88]
+     [--every 30] [--rate 30] [--width 640 --height 480] [--reliable] [--domain-id 58]
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rate", type=float, default=30.0, help="frames per second")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
-    p.add_argument("--domain-id", type=int, default=88)
+    p.add_argument("--domain-id", type=int, default=58)
     p.add_argument("--reliable", action="store_true",
                    help="the memory node subscribes reliably (reliable_sensors:=true)")
     p.add_argument("--json", type=Path, default=None, help="write the periods here")

@@ -9,7 +9,7 @@ OVAL_DROP_LOG_PERIOD=0, so each drop is one log line); "guarded" are callbacks t
 and were caught by the last-resort guard (bugs to fix, not crashes).
 
 Run: source scripts/env.sh && python benchmarks/fuzz_nodes.py [--count 1000] [--seed 1]
-     [--only map,camera/pose] [--domain-id 95] [--out reports/fuzz]
+     [--only map,camera/pose] [--domain-id 55] [--out reports/fuzz]
 Exit status 1 when a node crashed, did not answer or failed its check afterwards.
 """
 
@@ -43,7 +43,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--count", type=int, default=1000, help="inputs per interface")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--only", default="", help="comma-separated interfaces (default: all)")
-    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", 95)))
+    p.add_argument("--domain-id", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", 55)))
     p.add_argument("--max-bytes", type=int, default=FuzzLimits.max_bytes,
                    help="largest array in one generated message")
     p.add_argument("--out", type=Path, default=None,

@@ -57,8 +57,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--resolution", default="320x240", help="camera WxH (default 320x240)")
     p.add_argument("--max-steps", type=int, default=500, help="step budget per goal")
     p.add_argument("--domain-id", type=int,
-                   default=int(os.environ.get("OVAL_MISSION_DOMAIN_ID", "87")),
-                   help="private ROS_DOMAIN_ID of the mission's graph (0-101; default 87)")
+                   default=int(os.environ.get("OVAL_MISSION_DOMAIN_ID", "57")),
+                   help="private ROS_DOMAIN_ID of the mission's graph (0-101; default 57)")
     p.add_argument("--out", type=Path, default=None,
                    help="report folder (default reports/mission-<time>)")
     p.add_argument("--goal-timeout", type=float, default=900.0,
