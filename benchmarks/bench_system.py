@@ -665,9 +665,9 @@ def main(argv: list[str] | None = None) -> int:
     say(f"ROS hop profile over {len(frames)} frames (publish = DDS source timestamps; "
         "arrival = at the probe):")
     print_hops(table, say)
+    cpu_timing, cpu_probed = cpu_ms_per_step(ros), cpu_ms_per_step(probed)
     say("CPU per step (ms), timing run / every topic probed: " + ", ".join(
-        f"{n} {cpu_ms_per_step(ros)[n]:.0f} / {cpu_ms_per_step(probed).get(n, math.nan):.0f}"
-        for n in cpu_ms_per_step(ros)))
+        f"{n} {v:.0f} / {cpu_probed.get(n, math.nan):.0f}" for n, v in cpu_timing.items()))
     unreadable = {t: log.unreadable for t, log in probed.logs.items() if log.unreadable}
     if unreadable:
         say(f"  probe: unreadable messages {unreadable}")
@@ -675,11 +675,11 @@ def main(argv: list[str] | None = None) -> int:
     growth = memory_growth(frames)
     growth_summary = print_growth(growth, say)
     say(f"load average at end: {load_average()}")
-    for key, run, name in (("ros", ros, "timing run"),
-                           ("ros_probed", probed, "every topic probed")):
+    for key, run, name, cpu in (("ros", ros, "timing run", cpu_timing),
+                                ("ros_probed", probed, "every topic probed", cpu_probed)):
         out[key] = {"goals": [asdict(r) for r in run.goals], "total": totals[name],
                     "startup_s": run.startup_s, "error": run.error,
-                    "cpu_ms_per_step": cpu_ms_per_step(run)}
+                    "cpu_ms_per_step": cpu}
     out.update(same_steps=code == 0, ratio=ratios["timing run"],
                ratio_probed=ratios["every topic probed"], hops=table,
                frames=frame_offsets(frames), memory_entries=growth,
