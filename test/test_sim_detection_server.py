@@ -332,11 +332,17 @@ def test_a_hang_outlasts_the_client_timeout_and_shutdown_releases_it() -> None:
     server = DetectionHttpServer(svc, 0)
     try:
         with pytest.raises((TimeoutError, socket.timeout, urllib.error.URLError)):
-            post(server.port, body(rgb), timeout=0.3)
+            # Long enough for the server to reach the hang on a busy machine, far shorter
+            # than the hang: the client gives up first.
+            post(server.port, body(rgb), timeout=2.0)
     finally:
         begin = time.monotonic()
         server.close()
         assert time.monotonic() - begin < 5.0
+    # The request's thread, released by close(), counts its outcome on its own time.
+    deadline = time.monotonic() + 5.0
+    while svc.snapshot() != (0, 1) and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert svc.snapshot() == (0, 1) and svc.counts["injected_timeout"] == 1
 
 
