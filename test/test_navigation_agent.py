@@ -264,6 +264,45 @@ def test_without_verification_the_agent_stops_on_arrival() -> None:
     assert actions[-1] is Action.STOP and not agent.verifications
 
 
+def sofa_behind_a_table() -> ObstacleMap:
+    """A 2 x 0.9 m sofa against the top wall (x -1..1, y 2.0..2.9) with a coffee table
+    0.2 m in front of it: no free cell within 0.7 m of the sofa's middle."""
+    omap = free_room()
+    data = omap.to_occupancy().data.copy()
+    res, (ox, oy) = omap.resolution, omap.grid.origin
+
+    def block(x0: float, x1: float, y0: float, y1: float) -> None:
+        data[round((y0 - oy) / res):round((y1 - oy) / res),
+             round((x0 - ox) / res):round((x1 - ox) / res)] = 100
+    block(-1.0, 1.0, 2.0, 2.9)
+    block(-1.0, 1.0, 1.3, 1.8)
+    return ObstacleMap.from_occupancy(OccupancyExport(data, (ox, oy), res), ObstacleMapConfig())
+
+
+@pytest.mark.parametrize("extent", [math.hypot(2.0, 0.9), 0.0])
+def test_a_large_object_is_approached_at_its_side_when_its_middle_is_out_of_reach(
+        extent: float) -> None:
+    sofa = Candidate(1, "sofa", (0.0, 2.45, 0.4), 0.9, extent=extent)
+    view = ScriptedView(sofa_behind_a_table(), [sofa])
+    agent = OvalAgent(AgentConfig(use_verification=False, max_steps=120), view,
+                      LifelongState(), seed=0)
+    run = AgentRun(agent, "sofa", [])
+    actions = drive(run, Percept(0.0, -1.0, math.pi / 2, 0.0, False, (), 100, 100), {})
+    assert run.outcome is not None
+    if extent == 0.0:  # size unknown: only X's own 0.7 m count, and nothing there is free
+        assert not run.outcome.stopped
+        return
+    assert run.outcome.reason is EndReason.ARRIVED
+    x, y, yaw = 0.0, -1.0, math.pi / 2  # the toy robot's moves again
+    for action in actions:
+        yaw += {Action.TURN_LEFT: 1, Action.TURN_RIGHT: -1}.get(action, 0) * math.radians(30)
+        if action is Action.MOVE_FORWARD:
+            x, y = x + 0.25 * math.cos(yaw), y + 0.25 * math.sin(yaw)
+    # Beside the sofa: well inside the 1.0 m success radius of its footprint.
+    gap = math.hypot(max(abs(x) - 1.0, 0.0), max(2.0 - y, y - 2.9, 0.0))
+    assert gap < 0.6, (x, y)
+
+
 def test_higher_confidence_wins_then_the_shorter_path() -> None:
     near = Candidate(1, "cup", (1.5, 0.0, 0.8), 0.4)
     far = Candidate(2, "cup", (-2.5, 0.0, 0.8), 0.9)

@@ -39,7 +39,7 @@ from oval_ros.geometry import wrap_angle
 from oval_ros.mapping.follower import FollowerConfig, FollowStatus, PathFollower
 from oval_ros.mapping.frontiers import Frontier, frontier_positions
 from oval_ros.mapping.obstacle_map import ObstacleMap
-from oval_ros.mapping.planner import distance_field, goal_region
+from oval_ros.mapping.planner import DistanceField, distance_field, goal_region
 from oval_ros.mapping.scoring import (
     CooccurrenceTable,
     ScoringConfig,
@@ -400,20 +400,40 @@ class OvalAgent:
         f = distance_field(omap, self._now.xy, self.config.follower.planner)
         if f is None:
             return None
-        outer = self.config.goal_radius
-        inner = max(outer - self.config.follower.goal_tolerance, omap.resolution)
         best: tuple[float, bool, float, float, int] | None = None
         chosen = None
         for c in candidates:
-            for radius in (inner, outer):
-                region = goal_region(omap, c.xy, radius)
-                d = float(f.dist[region].min()) if region.any() else math.inf
-                if math.isfinite(d):
-                    break
+            radius, d = self._approach(omap, f, c)
             key = (-c.share, not c.preferred, -c.confidence, d, c.id)
             if math.isfinite(d) and (best is None or key < best):
                 best, chosen = key, (c, radius)
         return chosen
+
+    def _approach(self, omap: ObstacleMap, f: DistanceField, c: Candidate
+                  ) -> tuple[float, float]:
+        """The goal region's radius round a candidate's X and the path length to it (inf:
+        unreachable): ``goal_radius − goal_tolerance``, else ``goal_radius``, else, for an
+        object of known size, the nearest reachable cell within ``goal_radius`` plus half
+        its extent. X is the middle of what the camera saw of the object, and a large one
+        (a sofa behind its coffee table, a bed against two walls) can have no free cell
+        within ``goal_radius`` of its middle while its side is in reach."""
+        outer = self.config.goal_radius
+        inner = max(outer - self.config.follower.goal_tolerance, omap.resolution)
+        for radius in (inner, outer):
+            region = goal_region(omap, c.xy, radius)
+            d = float(f.dist[region].min()) if region.any() else math.inf
+            if math.isfinite(d):
+                return radius, d
+        if c.extent <= 0.0:
+            return outer, math.inf
+        reachable = goal_region(omap, c.xy, outer + 0.5 * c.extent) & np.isfinite(f.dist)
+        if not reachable.any():
+            return outer, math.inf
+        rows, cols = np.nonzero(reachable)
+        xy = omap.index_to_world(rows, cols)
+        radius = float(np.hypot(xy[:, 0] - c.xy[0], xy[:, 1] - c.xy[1]).min()) + omap.resolution
+        region = goal_region(omap, c.xy, radius)
+        return radius, float(f.dist[region].min())
 
     def _choose_frontier(self) -> Frontier | None:
         """An untried frontier by OVAL's score (or the nearest by path, per config)."""

@@ -51,6 +51,7 @@ class Candidate:
     share: float = 1.0
     preferred: bool = False  # a label holds one of the goal's modifiers ("green")
     observations: int = 0
+    extent: float = 0.0
 
     @property
     def xy(self) -> tuple[float, float]:

@@ -55,7 +55,8 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
     ("softmax_temperature", 0.1, "softmax temperature", 1e-3, 100.0),
     ("max_steps", 500, "step budget per goal", 1, 100000),
     ("look_around_turns", 12, "30-degree turns of a look-around", 0, 36),
-    ("goal_radius", 0.7, "a candidate is reached within this distance (m)", 0.05, 5.0),
+    ("goal_radius", 0.7, "a candidate is reached within this distance (m; a large "
+                     "object out of reach there: plus half its size)", 0.05, 5.0),
     ("target_step_cap", 150, "steps before a target is given up", 1, 100000),
     ("frontier_policy", "nearest", "nearest (the default: the score did not pay) or score "
      "(OVAL's probability score)", None, None),

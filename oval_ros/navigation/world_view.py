@@ -73,7 +73,8 @@ def candidates_of(result: QueryResult, config: QueryConfig) -> list[Candidate]:
         out.append(Candidate(e.id, e.label, (float(p[0]), float(p[1]), float(p[2])),
                              float(e.confidence),
                              share_step_of(result.shares.get(e.id, 1.0), config.share_step),
-                             e.id in result.preferred, int(e.observations)))
+                             e.id in result.preferred, int(e.observations),
+                             float(e.extent)))
     return out
 
 
