@@ -56,6 +56,7 @@
     verify_approach_frames: 0     # phi also counts goal boxes over the candidate in the frames
     verify_approach_range: 3.0    # before the turn taken within this many metres of it
     reapproach_attempts: 0        # an inconclusive verification: again from another side
+    path_clearance: 0.1           # continuous mode: paths keep this beyond the radius (m)
     turn_speed: 1.0               # continuous mode: look-arounds and verification turns at most
                                   # this fast (rad/s; 0 = the base's limit): a frame per 30 deg
     search_unsearched: true       # nothing left: search where the goal could not be seen yet

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -61,6 +62,32 @@ def test_l_wall_path_matches_geodesic() -> None:
                                                                  path.points[1:], strict=True)])
     rows, cols = m.world_to_index(seg)
     assert nav[rows, cols].all()
+
+
+def _samples(path_points: np.ndarray) -> np.ndarray:
+    return np.concatenate([np.linspace(p, q, 50) for p, q in itertools.pairwise(path_points)])
+
+
+def test_a_soft_clearance_keeps_the_path_off_a_corner_and_still_passes_a_narrow_door() -> None:
+    # The L wall's free end at (5.025, 2.025): without clearance the path grazes the
+    # inflated corner; with 0.1 m it keeps that much more where the room allows.
+    m = _map(200, [(slice(40, 161), slice(100, 101)), (slice(160, 161), slice(100, 161))])
+    corner = np.array([5.025, 2.025])
+    r = 0.18 + 0.5 * RES
+    gaps = {}
+    for clearance in (0.0, 0.1):
+        path = plan_path(m, (3.5, 5.0), (6.6, 6.0), PlannerConfig(clearance=clearance))
+        assert path is not None
+        gaps[clearance] = float(np.hypot(*(_samples(path.points) - corner).T).min())
+    assert gaps[0.0] < r + RES
+    assert gaps[0.1] >= r + 0.1 - RES
+    # A door 0.5 m wide (room for the 0.23 m inflation either side, not for 0.1 m more):
+    # the path goes through it, a dear band being a cost, not a wall.
+    door = _map(100, [(slice(50, 51), slice(0, 45)), (slice(50, 51), slice(55, 100))])
+    path = plan_path(door, (2.5, 1.0), (2.5, 4.0), PlannerConfig(clearance=0.1))
+    assert path is not None and path.length < 3.2
+    rows, cols = door.world_to_index(_samples(path.points))
+    assert door.navigable()[rows, cols].all()
 
 
 def test_straight_line_and_distance_field() -> None:

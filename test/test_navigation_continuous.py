@@ -5,6 +5,7 @@ path exactly), so each test checks what the agent decides while the base moves."
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Generator, Sequence
 from typing import Any
@@ -15,7 +16,9 @@ from test_navigation_agent import ScriptedView, drive, free_room, verifying
 
 from oval_ros.actions import Action
 from oval_ros.detections import Detection
+from oval_ros.mapping.follower import FollowerConfig
 from oval_ros.mapping.frontiers import Frontier
+from oval_ros.mapping.planner import PlannerConfig
 from oval_ros.navigation.agent import AgentRun, OvalAgent
 from oval_ros.navigation.goal_runner import (
     PARTS,
@@ -153,6 +156,9 @@ def test_the_continuous_agent_chooses_the_targets_the_discrete_agent_chooses() -
         mug = Candidate(5, "mug", (-1.5, 2.0, 0.8), 0.6)
         view = FrontierView(free_room(), [mug])
         config = verifying(continuous=continuous, max_steps=120)
+        if continuous:  # the node's continuous mode drives paths with a soft clearance
+            config = dataclasses.replace(config, follower=FollowerConfig(
+                planner=PlannerConfig(clearance=0.1)))
 
         class Recording(OvalAgent):
             seen: list[Any]

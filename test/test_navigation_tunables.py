@@ -20,7 +20,7 @@ ENDPOINT = VisionEndpointConfig(base_url="http://x", model="m", timeout=5.0)
 
 def test_the_table_is_split_into_runner_and_agent() -> None:
     names = [t.name for t in TUNABLE]
-    assert len(names) == len(set(names)) == 33
+    assert len(names) == len(set(names)) == 34
     assert RUNNER | AGENT == set(names) and not RUNNER & AGENT
     assert RUNNER == {"sync_timeout", "step_timeout", "query_retry", "action_retry",
                       "redecide_period"}

@@ -9,6 +9,7 @@ from enum import Enum
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import distance_transform_edt
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -34,6 +35,12 @@ class PlannerConfig:
     # within this radius (the robot may drift into the inflation margin).
     snap_radius: float = 0.5
     smooth: bool = True
+    # Soft clearance (m): navigable cells this near the inflated obstacles cost
+    # ``clearance_cost`` times more and smoothing never cuts into them from cheaper cells,
+    # so a path keeps off walls and door frames where there is room (a path follower that
+    # cuts corners then still clears them) and narrow passages stay passable.
+    clearance: float = 0.0
+    clearance_cost: float = 4.0
 
 
 @dataclass(frozen=True)
@@ -55,7 +62,11 @@ def path_length(points: ArrayLike) -> float:
 def cell_costs(omap: ObstacleMap, cfg: PlannerConfig) -> FloatArray:
     """Per-cell traversal cost multiplier (1 = navigable, inf = blocked)."""
     cost = np.full(omap.grid.shape, np.inf)
-    cost[omap.navigable()] = 1.0
+    navigable = omap.navigable()
+    cost[navigable] = 1.0
+    if cfg.clearance > 0.0 and navigable.any():
+        room = distance_transform_edt(~omap.inflated()) * omap.resolution
+        cost[navigable & (room <= cfg.clearance)] = cfg.clearance_cost
     unknown = ~omap.explored & ~omap.inflated()
     if cfg.unknown is UnknownMode.FREE:
         cost[unknown] = 1.0
@@ -169,9 +180,12 @@ def distance_field(
     )
 
 
-def _visible(cost: FloatArray, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
+def _visible(cost: FloatArray, a: FloatArray, b: FloatArray, level: bool = False
+             ) -> NDArray[np.bool_]:
     """Whether the straight segments from array point a (2,) to each of b (N, 2) (in cell
-    units, (col, row) with cell centres at integer + 0.5) cross only passable cells."""
+    units, (col, row) with cell centres at integer + 0.5) cross only passable cells (with
+    ``level``: none dearer than the cheaper of its two ends, so smoothing leaves and enters
+    the clearance band along the planned cells)."""
     length = np.hypot(b[:, 0] - a[0], b[:, 1] - a[1])
     n = max(math.ceil(length.max() * 4.0) + 1, 2)
     t = np.linspace(0.0, 1.0, n)
@@ -179,17 +193,21 @@ def _visible(cost: FloatArray, a: FloatArray, b: FloatArray) -> NDArray[np.bool_
     rows = np.floor(a[1] + (b[:, 1:2] - a[1]) * t).astype(np.int64)
     h, w = cost.shape
     inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-    ok = np.isfinite(cost[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)]) & inside
+    crossed = cost[np.clip(rows, 0, h - 1), np.clip(cols, 0, w - 1)]
+    ok = np.isfinite(crossed) & inside
+    if level:
+        ok &= crossed <= np.minimum(crossed[:, :1], crossed[:, -1:])
     return ok.all(axis=1)
 
 
-def smooth_path(cost: FloatArray, pts: FloatArray) -> FloatArray:
-    """String pulling: from each kept point jump to the farthest later point in sight."""
+def smooth_path(cost: FloatArray, pts: FloatArray, level: bool = False) -> FloatArray:
+    """String pulling: from each kept point jump to the farthest later point in sight
+    (``level``: see :func:`_visible`)."""
     keep = [0]
     i = 0
     n = pts.shape[0]
     while i < n - 1:
-        vis = _visible(cost, pts[i], pts[i + 1 :])
+        vis = _visible(cost, pts[i], pts[i + 1 :], level)
         j = i + 1 + (int(np.nonzero(vis)[0].max()) if vis.any() else 0)
         keep.append(j)
         i = j
@@ -248,7 +266,7 @@ def _path_from_field(
     if end_xy is not None:
         pts[-1] = _to_array_units(omap, end_xy[None, :])[0]
     if cfg.smooth:
-        pts = smooth_path(field.cost, pts)
+        pts = smooth_path(field.cost, pts, level=cfg.clearance > 0.0)
     ox, oy = omap.grid.origin
     world = pts * omap.resolution + np.array([ox, oy])
     return PlannedPath(world, omap.grid.world_to_cell(world), path_length(world))

@@ -39,7 +39,7 @@ from oval_ros.geometry import wrap_angle
 from oval_ros.mapping.follower import FollowerConfig, FollowStatus, PathFollower
 from oval_ros.mapping.frontiers import Frontier, frontier_positions
 from oval_ros.mapping.obstacle_map import ObstacleMap
-from oval_ros.mapping.planner import DistanceField, distance_field, goal_region
+from oval_ros.mapping.planner import DistanceField, PlannerConfig, distance_field, goal_region
 from oval_ros.mapping.scoring import (
     CooccurrenceTable,
     ScoringConfig,
@@ -303,7 +303,7 @@ class OvalAgent:
         the candidate, at least ``reapproach_angle`` round it from where the robot stands,
         the shortest path first (None: no such point)."""
         omap = self._planning_map()
-        f = distance_field(omap, self._now.xy, self.config.follower.planner)
+        f = distance_field(omap, self._now.xy, self._choice_planner)
         if f is None:
             return None
         r = max(self.config.goal_radius - self.config.follower.goal_tolerance, omap.resolution)
@@ -382,6 +382,12 @@ class OvalAgent:
                     for f in self._failed_spots)
         ]
 
+    @property
+    def _choice_planner(self) -> PlannerConfig:
+        """Targets are chosen by path length on the map as it is; the soft clearance shapes
+        only the paths driven to them (both modes choose the same targets)."""
+        return replace(self.config.follower.planner, clearance=0.0)
+
     def _select_candidate(self) -> tuple[Candidate, float] | None:
         """The untried candidate whose evidence most names the goal (in the memory query's
         share steps), then one whose label holds a goal modifier, then with the highest
@@ -397,7 +403,7 @@ class OvalAgent:
         if not candidates:
             return None
         omap = self._planning_map()
-        f = distance_field(omap, self._now.xy, self.config.follower.planner)
+        f = distance_field(omap, self._now.xy, self._choice_planner)
         if f is None:
             return None
         best: tuple[float, bool, float, float, int] | None = None
@@ -441,7 +447,7 @@ class OvalAgent:
         if not frontiers:
             return None
         if self.config.frontier_policy is FrontierPolicy.NEAREST:
-            f = distance_field(self._planning_map(), self._now.xy, self.config.follower.planner)
+            f = distance_field(self._planning_map(), self._now.xy, self._choice_planner)
             lengths = None if f is None else f.at(frontier_positions(frontiers))
             return nearest_frontier(frontiers, self._now.xy, lengths)
         return choose_frontier(
@@ -459,7 +465,7 @@ class OvalAgent:
         unsearched = self.lifelong.searched.unsearched(omap, reach)
         if not unsearched.any():
             return None
-        f = distance_field(omap, p.xy, self.config.follower.planner)
+        f = distance_field(omap, p.xy, self._choice_planner)
         if f is None:
             return None
         spot = choose_viewpoint(omap, unsearched, reach, f.dist,

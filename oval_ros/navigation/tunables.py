@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
+from oval_ros.mapping.follower import FollowerConfig
+from oval_ros.mapping.planner import PlannerConfig
 from oval_ros.mapping.scoring import Choice, ScoringConfig
 from oval_ros.navigation.agent import AgentConfig, FrontierPolicy
 from oval_ros.navigation.goal_runner import RunnerConfig
@@ -77,6 +79,9 @@ TUNABLE: tuple[Tunable, ...] = tuple(Tunable(*row) for row in (
      "distance of the candidate count (m)", 0.0, 50.0),
     ("reapproach_attempts", 0, "an inconclusive verification (the entry in none of the "
      "views, or weak evidence over it) is repeated from another side this often", 0, 5),
+    ("path_clearance", 0.1, "continuous mode: paths keep this much beyond the robot's "
+     "radius from obstacles where there is room (a cost, not a wall: narrow doors stay "
+     "passable), so the path follower's corner cutting clears door frames (m)", 0.0, 2.0),
     ("turn_speed", 1.0, "continuous mode: look-arounds and verification turns go at most "
      "this fast (rad/s; 0 = the base's limit), so the camera and detector see every 30 "
      "degrees", 0.0, 10.0),
@@ -118,6 +123,8 @@ def agent_config(values: Mapping[str, Any], use_vision_endpoint: bool,
         frontier_policy=FrontierPolicy(v["frontier_policy"]), scoring=scoring,
         use_verification=v["use_verification"], search_unsearched=v["search_unsearched"],
         reapproach_attempts=v["reapproach_attempts"], continuous=continuous,
+        follower=FollowerConfig(planner=PlannerConfig(
+            clearance=float(v["path_clearance"]) if continuous else 0.0)),
         turn_speed=float(v["turn_speed"]),
         verification=VerificationConfig(
             omega=v["omega"], threshold=v["verify_threshold"], min_phi=v["verify_min_phi"],
