@@ -134,9 +134,6 @@ def test_detector_serves_through_failures_with_the_goal_in_the_prompt(
     assert probe.wait(lambda: images.get_subscription_count() > 0
                       and node.count_publishers("detections") > 0, 30), \
         processes.log_text("detector")
-    mono = numpy_to_image(np.zeros((120, 160), np.uint8), "mono8", Header())
-    images.publish(mono)  # refused: not a colour encoding
-
     stamps: dict[int, int] = {}
     sent = [0]
 
@@ -166,6 +163,14 @@ def test_detector_serves_through_failures_with_the_goal_in_the_prompt(
     # Sent at 80x60, boxes scaled back to the 160x120 frame.
     assert (cup.box.x_offset, cup.box.y_offset, cup.box.width, cup.box.height) == (
         20, 20, 60, 40)
+    # Refused: not a colour encoding. Sent only now that a frame came through: the detector's
+    # reader may match this writer well after this writer matched it (seen under load), and
+    # an image sent before that is gone from the writer's history by then.
+    images.publish(numpy_to_image(np.zeros((120, 160), np.uint8), "mono8", Header(
+        stamp=seconds_to_stamp(100.0 + 0.1 * sent[0] - 0.05),
+        frame_id="camera_color_optical_frame")))
+    assert probe.wait(lambda: "dropped input (bad_image)" in processes.log_text("detector"),
+                      10), processes.log_text("detector")
 
     # A goal: its typed text and resolved terms go first.
     status.publish(NavigationStatus(state=NavigationStatus.STATE_EXPLORING,
