@@ -437,9 +437,9 @@ class OvalAgent:
             return outer, math.inf
         rows, cols = np.nonzero(reachable)
         xy = omap.index_to_world(rows, cols)
-        radius = float(np.hypot(xy[:, 0] - c.xy[0], xy[:, 1] - c.xy[1]).min()) + omap.resolution
-        region = goal_region(omap, c.xy, radius)
-        return radius, float(f.dist[region].min())
+        to_x = np.hypot(xy[:, 0] - c.xy[0], xy[:, 1] - c.xy[1])
+        radius = float(to_x.min()) + omap.resolution
+        return radius, float(f.dist[rows, cols][to_x <= radius].min())
 
     def _choose_frontier(self) -> Frontier | None:
         """An untried frontier by OVAL's score (or the nearest by path, per config)."""
